@@ -1,0 +1,227 @@
+"""Wiring: turn a validated config and the loaded plugins into a running exploration mission."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fleetd.core.costmap.inflation_layer import InflationLayer
+from fleetd.core.costmap.layered import LayeredCostmap
+from fleetd.core.costmap.obstacle_layer import ObstacleLayer
+from fleetd.core.exploration.blacklist import GoalBlacklist
+from fleetd.core.fleet.agent import RobotAgent
+from fleetd.core.fleet.exploration_mission import ExplorationMission, MissionSettings
+from fleetd.core.geometry import Pose2D
+from fleetd.core.grid import GridSpec
+from fleetd.core.localization.pose_source import make_pose_source
+from fleetd.core.mapping.logodds_map import LogOddsMap
+from fleetd.core.metrics.coverage import CoverageReference
+from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
+from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.sim.diffdrive import DiffDriveGeometry
+from fleetd.core.sim.lidar import LidarSpec
+from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
+from fleetd.core.world.catalog import resolve_world
+from fleetd.core.world.reachability import reachable_free_mask
+from fleetd.core.world.starts import choose_start_poses
+
+if TYPE_CHECKING:
+    from fleetd.config import FleetConfig
+    from fleetd.core.world.occupancy_map import OccupancyMap
+    from fleetd.plugins.manager import PluginManager
+
+logger = logging.getLogger(__name__)
+
+_START_SEED_STREAM = 1
+
+
+@dataclass(slots=True)
+class ExplorationSetup:
+    """Everything an exploration run owns; close it to release the physics client."""
+
+    config: FleetConfig
+    world: OccupancyMap
+    sim: PyBulletSim
+    agents: list[RobotAgent]
+    mission: ExplorationMission
+    starts: list[Pose2D]
+
+    def close(self) -> None:
+        """Release the simulation."""
+        self.sim.close()
+
+
+def load_world(config: FleetConfig) -> OccupancyMap:
+    """The ground-truth world named by ``[world]``."""
+    world = config.world
+    return resolve_world(
+        world.name, size_m=world.size_m or None, seed=world.seed, resolution=world.resolution
+    )
+
+
+def start_poses(config: FleetConfig, world: OccupancyMap) -> list[Pose2D]:
+    """Start poses from ``[robots]``: given in the config, or chosen on free cells."""
+    robots = config.robots
+    if robots.start_mode == "given":
+        return [Pose2D(*triple) for triple in robots.starts[: robots.count]]
+    mode = "spread" if robots.start_mode == "auto" else robots.start_mode
+    rng = np.random.default_rng([config.sim.seed, _START_SEED_STREAM])
+    return choose_start_poses(
+        world.free_mask(),
+        world.spec,
+        robots.count,
+        mode=mode,
+        clearance_m=robots.start_clearance_m,
+        rng=rng,
+    )
+
+
+def sim_settings(config: FleetConfig) -> SimSettings:
+    """PyBullet settings from ``[sim]`` and ``[robots]``."""
+    sim, robots = config.sim, config.robots
+    return SimSettings(
+        physics_hz=sim.physics_hz,
+        lidar=LidarSpec(
+            beams=sim.lidar_beams,
+            range_min_m=sim.lidar_range_min,
+            range_max_m=sim.lidar_range_max,
+            noise_std_m=sim.lidar_noise_std,
+            rate_hz=sim.lidar_hz,
+        ),
+        drive=DiffDriveGeometry(
+            max_linear_mps=robots.max_linear_speed, max_angular_radps=robots.max_angular_speed
+        ),
+        seed=sim.seed,
+    )
+
+
+def build_costmap(config: FleetConfig) -> LayeredCostmap:
+    """A robot's layered costmap from ``[costmap]``."""
+    costmap = config.costmap
+    spec = GridSpec(config.mapping.resolution, 0.0, 0.0, 1, 1)
+    return LayeredCostmap(
+        spec,
+        obstacle_layer=ObstacleLayer(
+            spec,
+            obstacle_max_range_m=costmap.obstacle_max_range_m,
+            raytrace_max_range_m=costmap.raytrace_max_range_m,
+            mark_ttl_s=costmap.obstacle_mark_ttl_s or None,
+        ),
+        inflation_layer=InflationLayer(
+            costmap.inscribed_radius_m, costmap.inflation_radius_m, costmap.cost_scaling_factor
+        ),
+        unknown_traversable=costmap.unknown_traversable,
+        unknown_cost=costmap.unknown_cost,
+    )
+
+
+def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
+    """A navigator with the configured planner plugin and controller."""
+    planner_name = config.planning.planner
+    planner = plugins.planners.create(planner_name, config.plugin_options(planner_name))
+    controller = config.controller
+    max_linear = config.robots.max_linear_speed
+    follower = RegulatedPurePursuit(
+        ControllerSettings(
+            max_linear_mps=max_linear,
+            max_angular_radps=min(config.robots.max_angular_speed, 1.8),
+            lookahead_time_s=controller.lookahead_m / max_linear,
+            min_lookahead_m=controller.min_lookahead_m,
+            max_lookahead_m=controller.max_lookahead_m,
+            goal_tolerance_m=controller.goal_tolerance_m,
+            approach_slow_radius_m=controller.approach_slow_radius_m,
+            obstacle_slow_cost=controller.obstacle_slow_cost,
+            collision_check_distance_m=controller.collision_check_distance_m,
+            rotate_to_heading_threshold_rad=controller.rotate_to_heading_threshold_rad,
+        )
+    )
+    navigation = config.navigation
+    return Navigator(
+        planner,
+        follower,
+        NavigatorSettings(
+            replan_period_s=config.planning.replan_period_s,
+            progress_timeout_s=navigation.progress_timeout_s,
+            progress_min_distance_m=navigation.progress_min_distance_m,
+            max_planning_failures=navigation.max_replans,
+            planner_timeout_s=config.planning.timeout_s,
+        ),
+    )
+
+
+def build_agent(
+    config: FleetConfig, plugins: PluginManager, name: str, start: Pose2D
+) -> RobotAgent:
+    """One robot's onboard stack."""
+    mapping = config.mapping
+    return RobotAgent(
+        name=name,
+        start_in_world=start,
+        known_start=True,
+        pose_source=make_pose_source(mapping.pose_source, start),
+        mapper=LogOddsMap(
+            mapping.resolution,
+            l_occ=mapping.l_occ,
+            l_free=mapping.l_free,
+            l_min=mapping.l_min,
+            l_max=mapping.l_max,
+        ),
+        costmap=build_costmap(config),
+        navigator=build_navigator(config, plugins),
+    )
+
+
+def build_exploration(config: FleetConfig, plugins: PluginManager) -> ExplorationSetup:
+    """Load the world, spawn the fleet and assemble the exploration mission."""
+    world = load_world(config)
+    starts = start_poses(config, world)
+    sim = PyBulletSim(world, sim_settings(config))
+    agents = []
+    for index, start in enumerate(starts):
+        name = f"bot{index}"
+        sim.add_robot(name, start)
+        agents.append(build_agent(config, plugins, name, start))
+    reference = CoverageReference(
+        reachable_free_mask(
+            world.free_mask(),
+            world.spec,
+            [(start.x, start.y) for start in starts],
+            robot_radius_m=config.robots.radius_m,
+            sensor_range_m=config.sim.lidar_range_max,
+        ),
+        world.spec,
+    )
+    exploration = config.exploration
+    strategy_name = config.exploration.strategy
+    merger_name = config.merging.merger
+    allocator_name = config.allocation.allocator
+    mission = ExplorationMission(
+        backend=sim,
+        agents=agents,
+        strategy=plugins.exploration_strategies.create(
+            strategy_name, config.plugin_options(strategy_name)
+        ),
+        merger=plugins.mergers.create(merger_name, config.plugin_options(merger_name)),
+        allocator=plugins.allocators.create(allocator_name, config.plugin_options(allocator_name)),
+        settings=MissionSettings(
+            control_hz=config.sim.control_hz,
+            until_coverage=exploration.until_coverage,
+            max_sim_time_s=config.run.max_sim_time_s,
+            return_to_start=exploration.return_to_start,
+            sensor_range_m=config.sim.lidar_range_max,
+        ),
+        reference=reference,
+        blacklist=GoalBlacklist(exploration.blacklist_radius_m, exploration.blacklist_ttl_s),
+    )
+    logger.info(
+        "world %s: %dx%d cells, %d wall boxes, %d robot(s)",
+        config.world.name,
+        world.spec.width,
+        world.spec.height,
+        sim.wall_body_count,
+        len(agents),
+    )
+    return ExplorationSetup(config, world, sim, agents, mission, starts)

@@ -1,0 +1,152 @@
+"""The `fleetd` command line: parse, load and validate the config, set up logging, run."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from fleetd import __version__
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from fleetd.config import FleetConfig
+
+logger = logging.getLogger("fleetd")
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+
+# command-line flag -> dotted config key it overrides
+_EXPLORE_FLAGS = {
+    "world": "world.name",
+    "robots": "robots.count",
+    "strategy": "exploration.strategy",
+    "planner": "planning.planner",
+    "merger": "merging.merger",
+    "allocator": "allocation.allocator",
+    "until_coverage": "exploration.until_coverage",
+    "max_sim_time": "run.max_sim_time_s",
+    "out": "run.out_dir",
+}
+
+
+class UsageError(Exception):
+    """Bad input from the user: a config, plugin, map or option problem (exit code 2)."""
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="fleetd.toml to load (every key has a default)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config key, e.g. --set sim.lidar_hz=10 (repeatable)",
+    )
+    parser.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="fleetd",
+        description="Fleet manager for multi-robot exploration and task navigation (PyBullet).",
+    )
+    parser.add_argument("--version", action="version", version=f"fleetd {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    explore = commands.add_parser(
+        "explore", help="explore a world headless until the map is complete"
+    )
+    explore.add_argument(
+        "--world", help="built-in world (office, maze, warehouse, cave) or map YAML"
+    )
+    explore.add_argument("--robots", type=int, help="number of robots (1..16)")
+    explore.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    explore.add_argument("--strategy", help="exploration strategy plugin")
+    explore.add_argument("--planner", help="planner plugin")
+    explore.add_argument("--merger", help="map merger plugin")
+    explore.add_argument("--allocator", help="allocator plugin")
+    explore.add_argument(
+        "--until-coverage", type=float, help="stop at this coverage fraction (0..1)"
+    )
+    explore.add_argument("--max-sim-time", type=float, help="stop after this many sim seconds")
+    explore.add_argument("--out", help="output directory (map.yaml, map.pgm, coverage.csv)")
+    _add_common(explore)
+
+    plugins = commands.add_parser("plugins", help="list every plugin role and its plugins")
+    _add_common(plugins)
+    return parser
+
+
+def setup_logging(verbosity: int, quiet: bool) -> None:
+    """One logging setup for the process: stderr, level from -v flags."""
+    level = logging.WARNING if quiet and verbosity == 0 else logging.INFO
+    if verbosity >= 2:
+        level = logging.DEBUG
+    elif verbosity == 1:
+        level = logging.INFO
+    logging.basicConfig(
+        level=level, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
+
+
+def resolve_config(args: argparse.Namespace) -> FleetConfig:
+    """Load the config file (if any) and apply --set and the command's flags."""
+    from fleetd.config import load_config, parse_overrides
+
+    config = load_config(args.config)
+    overrides: dict[str, Any] = parse_overrides(args.overrides)
+    for flag, key in _EXPLORE_FLAGS.items():
+        value = getattr(args, flag, None)
+        if value is not None:
+            overrides[key] = value
+    seed = getattr(args, "seed", None)
+    if seed is not None:
+        overrides["world.seed"] = seed
+        overrides["sim.seed"] = seed
+    return config.with_overrides(overrides, source="command line")
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    from fleetd.config import ConfigError
+    from fleetd.core.world.errors import WorldError
+    from fleetd.plugins.manager import PluginError, PluginManager
+
+    try:
+        config = resolve_config(args)
+        plugins = PluginManager()
+        plugins.load()
+        if args.command == "plugins":
+            from fleetd.commands.plugins import run_plugins
+
+            return run_plugins(config, plugins, as_json=args.json)
+        plugins.validate_selection(config)
+        from fleetd.commands.explore import run_explore
+
+        return run_explore(config, plugins, as_json=args.json)
+    except (ConfigError, PluginError, WorldError) as error:
+        raise UsageError(str(error)) from error
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``fleetd`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    setup_logging(args.verbose, quiet=args.json)
+    try:
+        return _dispatch(args)
+    except UsageError as error:
+        sys.stderr.write(f"fleetd: error: {error}\n")
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m fleetd.cli
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The robotics core: world, simulation, mapping, costmap, planning, exploration, metrics."""

@@ -1,0 +1,1 @@
+"""Assignment of robots to targets (frontier goals or tasks) by traversable distance."""

@@ -1,0 +1,1 @@
+"""Layered costmaps in Nav2's value convention."""

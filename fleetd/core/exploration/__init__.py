@@ -1,0 +1,1 @@
+"""Exploration: frontier detection, goal blacklisting, the strategy protocol."""

@@ -1,0 +1,129 @@
+"""Frontier detection: free cells next to unknown space, clustered, each with a reachable goal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from fleetd.core.exploration.occupancy import known_free, unknown
+from fleetd.core.grid import GridSpec
+
+_EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
+# Unknown space thinner than this square is the unobserved inside of a wall or scan noise, not
+# space a robot could reveal: an opening removes it before frontiers are looked for.
+_OPENING = np.ones((5, 5), dtype=bool)
+
+
+@dataclass(frozen=True, slots=True)
+class Frontier:
+    """One frontier cluster.
+
+    Attributes
+    ----------
+    goal_rc : tuple of int
+        ``(row, col)`` of the goal cell: known free, passable, on or next to the cluster.
+    goal_xy : tuple of float
+        World coordinates of the goal cell centre, m.
+    size_cells : int
+        Number of frontier cells in the cluster (its information gain).
+    centroid_xy : tuple of float
+        Mean position of the cluster's cells, m (may lie in a wall; never a goal).
+    """
+
+    goal_rc: tuple[int, int]
+    goal_xy: tuple[float, float]
+    size_cells: int
+    centroid_xy: tuple[float, float]
+
+
+def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
+    """Cells that are known free and touch open unknown space (8-neighbourhood).
+
+    Unknown pockets narrower than 5 cells (the unseen inside of walls) do not count.
+
+    Parameters
+    ----------
+    occupancy : (H, W) int8
+        OccupancyGrid values (-1 unknown, 0..100).
+
+    Returns
+    -------
+    (H, W) bool
+    """
+    open_unknown = ndimage.binary_opening(unknown(occupancy), structure=_OPENING)
+    near_unknown = ndimage.binary_dilation(open_unknown, structure=_EIGHT_CONNECTED)
+    return known_free(occupancy) & near_unknown
+
+
+def detect_frontiers(
+    occupancy: np.ndarray,
+    spec: GridSpec,
+    passable: np.ndarray,
+    *,
+    min_cells: int = 8,
+    goal_search_radius_m: float = 0.5,
+) -> list[Frontier]:
+    """Find frontier clusters and a reachable goal cell for each.
+
+    Parameters
+    ----------
+    occupancy : (H, W) int8
+        Map values.
+    spec : GridSpec
+        Geometry of ``occupancy``.
+    passable : (H, W) bool
+        Cells a robot centre may occupy (from the costmap).
+    min_cells : int
+        Clusters with fewer frontier cells are dropped.
+    goal_search_radius_m : float
+        How far from the cluster a goal cell may be when no cluster cell is passable, m.
+
+    Returns
+    -------
+    list of Frontier
+        Largest clusters first. Clusters without any passable known-free cell nearby are dropped.
+    """
+    labels, count = ndimage.label(frontier_mask(occupancy), structure=_EIGHT_CONNECTED)
+    if count == 0:
+        return []
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    goal_cells = passable & known_free(occupancy)
+    pad = max(1, int(np.ceil(goal_search_radius_m / spec.resolution)))
+    frontiers: list[Frontier] = []
+    for label, bounds in enumerate(ndimage.find_objects(labels), start=1):
+        if bounds is None or sizes[label] < min_cells:
+            continue
+        row_slice = slice(
+            max(0, bounds[0].start - pad), min(occupancy.shape[0], bounds[0].stop + pad)
+        )
+        col_slice = slice(
+            max(0, bounds[1].start - pad), min(occupancy.shape[1], bounds[1].stop + pad)
+        )
+        member = labels[row_slice, col_slice] == label
+        member_rows, member_cols = np.nonzero(member)
+        centre_row, centre_col = member_rows.mean(), member_cols.mean()
+        reach = ndimage.binary_dilation(member, structure=_EIGHT_CONNECTED, iterations=pad)
+        candidates = goal_cells[row_slice, col_slice] & reach
+        # prefer cells on the frontier itself, then the ring around it
+        on_frontier = candidates & member
+        pick_from = on_frontier if on_frontier.any() else candidates
+        cand_rows, cand_cols = np.nonzero(pick_from)
+        if len(cand_rows) == 0:
+            continue
+        nearest = int(np.argmin((cand_rows - centre_row) ** 2 + (cand_cols - centre_col) ** 2))
+        goal_row = int(cand_rows[nearest] + row_slice.start)
+        goal_col = int(cand_cols[nearest] + col_slice.start)
+        goal_x, goal_y = spec.cell_to_world(goal_row, goal_col)
+        cx, cy = spec.cell_to_world(centre_row + row_slice.start, centre_col + col_slice.start)
+        frontiers.append(
+            Frontier(
+                goal_rc=(goal_row, goal_col),
+                goal_xy=(float(goal_x), float(goal_y)),
+                size_cells=int(sizes[label]),
+                centroid_xy=(float(cx), float(cy)),
+            )
+        )
+    frontiers.sort(key=lambda frontier: -frontier.size_cells)
+    return frontiers

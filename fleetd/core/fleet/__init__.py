@@ -1,0 +1,1 @@
+"""The fleet: per-robot agents (map, costmap, navigator) and the missions that drive them."""

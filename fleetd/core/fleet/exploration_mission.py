@@ -1,0 +1,300 @@
+"""The exploration mission: sense, map, merge, choose frontiers, drive, until the map is complete.
+
+The mission advances in lockstep with the backend clock, one control period per :meth:`step`,
+so a headless run goes as fast as the machine allows and is repeatable for a given seed.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fleetd.core.exploration.blacklist import GoalBlacklist
+from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
+from fleetd.core.metrics.coverage import CoverageLog
+from fleetd.core.navigation.result import NavStatus
+
+if TYPE_CHECKING:
+    from fleetd.core.allocation.protocol import Allocator
+    from fleetd.core.exploration.protocol import ExplorationStrategy
+    from fleetd.core.fleet.agent import RobotAgent
+    from fleetd.core.geometry import Pose2D
+    from fleetd.core.merging.maps import MapMerger, MergedMap
+    from fleetd.core.metrics.coverage import CoverageReference
+    from fleetd.core.sim.backend import RobotBackend
+
+logger = logging.getLogger(__name__)
+
+_IDLE_DECISION_INTERVAL_S = 0.5
+
+
+class MissionPhase(Enum):
+    """Where the mission stands."""
+
+    EXPLORING = "exploring"
+    RETURNING = "returning"
+    COMPLETE = "complete"
+    TIMED_OUT = "timed_out"
+
+
+@dataclass(frozen=True, slots=True)
+class MissionSettings:
+    """Rates and stop conditions of an exploration mission.
+
+    Attributes
+    ----------
+    control_hz : float
+        Control cycles per sim second.
+    map_update_period_s : float
+        Merge maps and hand the merged map to the costmaps this often, s.
+    costmap_period_s : float
+        Rebuild each robot's costmap (static, obstacles, inflation) this often, s.
+    decision_period_s : float
+        Re-run the strategy this often even when no robot is idle, s.
+    coverage_period_s : float
+        Sample coverage this often, s.
+    until_coverage : float
+        Stop once coverage reaches this fraction (1.0: run until no frontier is left).
+    max_sim_time_s : float
+        Stop after this much sim time.
+    return_to_start : bool
+        Drive every robot back to its start once exploration completes.
+    sensor_range_m : float
+        LiDAR range, for the strategy's gain estimates.
+    """
+
+    control_hz: float = 10.0
+    map_update_period_s: float = 1.0
+    costmap_period_s: float = 0.5
+    decision_period_s: float = 3.0
+    coverage_period_s: float = 1.0
+    until_coverage: float = 1.0
+    max_sim_time_s: float = 1800.0
+    return_to_start: bool = False
+    sensor_range_m: float = 3.5
+
+
+@dataclass(slots=True)
+class MissionStats:
+    """Counters the summary reports."""
+
+    goals_assigned: int = 0
+    goals_reached: int = 0
+    goals_failed: int = 0
+    decisions: int = 0
+    map_updates: int = 0
+    failure_codes: dict[str, int] = field(default_factory=dict)
+
+
+class ExplorationMission:
+    """Explores a world with a fleet until no reachable frontier is left.
+
+    Parameters
+    ----------
+    backend : RobotBackend
+        The robots (simulated or real).
+    agents : list of RobotAgent
+        One per robot, named as in the backend.
+    strategy, merger, allocator
+        The selected plugins.
+    settings : MissionSettings
+        Rates and stop conditions.
+    reference : CoverageReference, optional
+        Ground truth for the coverage metric (simulation only).
+    blacklist : GoalBlacklist, optional
+        Failed-goal memory.
+    """
+
+    def __init__(
+        self,
+        backend: RobotBackend,
+        agents: list[RobotAgent],
+        strategy: ExplorationStrategy,
+        merger: MapMerger,
+        allocator: Allocator,
+        settings: MissionSettings | None = None,
+        reference: CoverageReference | None = None,
+        blacklist: GoalBlacklist | None = None,
+    ) -> None:
+        self.backend = backend
+        self.agents = agents
+        self.strategy = strategy
+        self.merger = merger
+        self.allocator = allocator
+        self.settings = settings or MissionSettings()
+        self.reference = reference
+        self.blacklist = blacklist or GoalBlacklist()
+        self.phase = MissionPhase.EXPLORING
+        self.coverage = CoverageLog()
+        self.stats = MissionStats()
+        self.merged: MergedMap | None = None
+        self.goals: dict[str, Pose2D | None] = {agent.name: None for agent in agents}
+        self.frontier_points = np.zeros((0, 2))
+        self._dt = 1.0 / self.settings.control_hz
+        self._last_map_update_s = -1e9
+        self._last_costmap_s = -1e9
+        self._last_decision_s = -1e9
+        self._last_coverage_s = -1e9
+        self._returning: set[str] = set()
+
+    @property
+    def done(self) -> bool:
+        """True once the mission has stopped (complete or out of time)."""
+        return self.phase in (MissionPhase.COMPLETE, MissionPhase.TIMED_OUT)
+
+    def step(self) -> None:
+        """Advance one control period: physics, sensing, mapping, decisions, control."""
+        if self.done:
+            return
+        self.backend.step(self._dt)
+        now = self.backend.time_s
+        first_scan = False
+        for agent in self.agents:
+            fresh = agent.sense(self.backend)
+            first_scan |= fresh and agent.scans_integrated == 1
+        if first_scan or now - self._last_map_update_s >= self.settings.map_update_period_s:
+            self._update_maps(now)
+        if now - self._last_costmap_s >= self.settings.costmap_period_s:
+            self._last_costmap_s = now
+            for agent in self.agents:
+                agent.refresh_costmap()
+        self._collect_results(now)
+        sensing = all(agent.scans_integrated > 0 for agent in self.agents)
+        if self.phase is MissionPhase.EXPLORING and sensing and self.merged is not None:
+            idle = any(self.goals[a.name] is None for a in self.agents)
+            since = now - self._last_decision_s
+            if (
+                idle and since >= _IDLE_DECISION_INTERVAL_S
+            ) or since >= self.settings.decision_period_s:
+                self._decide(now)
+        self._drive(now)
+        if now - self._last_coverage_s >= self.settings.coverage_period_s:
+            self._sample_coverage(now)
+        self._check_stop(now)
+
+    def run(self) -> None:
+        """Step until the mission stops."""
+        while not self.done:
+            self.step()
+
+    # -- stages ---------------------------------------------------------------------------------
+
+    def _update_maps(self, now: float) -> None:
+        self._last_map_update_s = now
+        self.merged = self.merger.merge([agent.robot_map() for agent in self.agents])
+        occupancy = self.merged.occupancy()
+        for agent in self.agents:
+            frame = self.merged.frames.get(agent.name)
+            if frame is not None:
+                agent.frame_in_shared = frame
+            agent.costmap.update_from_map(occupancy, self.merged.spec)
+        self.stats.map_updates += 1
+
+    def _collect_results(self, now: float) -> None:
+        for agent in self.agents:
+            navigator = agent.navigator
+            if navigator.status in (NavStatus.SUCCEEDED, NavStatus.FAILED):
+                result = navigator.last_result
+                goal = self.goals.get(agent.name)
+                if result is not None and result.succeeded:
+                    self.stats.goals_reached += 1
+                elif result is not None:
+                    self.stats.goals_failed += 1
+                    codes = self.stats.failure_codes
+                    codes[result.error_name] = codes.get(result.error_name, 0) + 1
+                    if goal is not None:
+                        self.blacklist.add(goal.x, goal.y, now)
+                    logger.debug("%s: goal failed: %s", agent.name, result.message)
+                navigator.status = NavStatus.IDLE
+                self.goals[agent.name] = None
+                self._returning.discard(agent.name)
+
+    def _decide(self, now: float) -> None:
+        assert self.merged is not None
+        self._last_decision_s = now
+        self.stats.decisions += 1
+        snapshots = []
+        for agent in self.agents:
+            pose = agent.shared_pose
+            if pose is None:
+                continue
+            goal = self.goals[agent.name]
+            snapshots.append(RobotSnapshot(agent.name, pose, goal, needs_goal=goal is None))
+        reference = self.agents[0].current_costmap()
+        view = ExplorationView(
+            now_s=now,
+            occupancy=self.merged.occupancy(),
+            spec=self.merged.spec,
+            costmap=reference,
+            robots=tuple(snapshots),
+            allocator=self.allocator,
+            blacklist=self.blacklist,
+            sensor_range_m=self.settings.sensor_range_m,
+        )
+        decision = self.strategy.decide(view)
+        if decision.candidate_points is not None:
+            self.frontier_points = decision.candidate_points
+        by_name = {agent.name: agent for agent in self.agents}
+        for name, goal in decision.goals.items():
+            agent = by_name[name]
+            pose = agent.shared_pose
+            if pose is None:
+                continue
+            agent.navigator.start(goal, now, pose)
+            self.goals[name] = goal
+            self.stats.goals_assigned += 1
+        busy = any(goal is not None for goal in self.goals.values())
+        if decision.complete and not busy:
+            self._finish_exploration(now)
+
+    def _finish_exploration(self, now: float) -> None:
+        if not self.settings.return_to_start:
+            self.phase = MissionPhase.COMPLETE
+            return
+        self.phase = MissionPhase.RETURNING
+        for agent in self.agents:
+            pose = agent.shared_pose
+            if pose is None:
+                continue
+            agent.navigator.start(agent.start_in_world, now, pose)
+            self.goals[agent.name] = agent.start_in_world
+            self._returning.add(agent.name)
+
+    def _drive(self, now: float) -> None:
+        for agent in self.agents:
+            pose = agent.shared_pose
+            if pose is None or not agent.navigator.active:
+                self.backend.command_velocity(agent.name, 0.0, 0.0)
+                continue
+            linear, angular = agent.navigator.update(now, pose, agent.current_costmap(), self._dt)
+            self.backend.command_velocity(agent.name, linear, angular)
+
+    def _sample_coverage(self, now: float) -> None:
+        self._last_coverage_s = now
+        if self.reference is not None and self.merged is not None:
+            self.coverage.record(
+                now, self.reference.coverage(self.merged.observed, self.merged.spec)
+            )
+
+    def _check_stop(self, now: float) -> None:
+        if self.phase is MissionPhase.RETURNING and not self._returning:
+            self.phase = MissionPhase.COMPLETE
+        if (
+            self.phase is MissionPhase.EXPLORING
+            and self.reference is not None
+            and self.settings.until_coverage < 1.0
+            and self.coverage.latest >= self.settings.until_coverage
+        ):
+            self.phase = MissionPhase.COMPLETE
+        if not self.done and now >= self.settings.max_sim_time_s:
+            self.phase = MissionPhase.TIMED_OUT
+        if self.done:
+            for agent in self.agents:
+                agent.navigator.cancel(now, "mission over")
+                self.backend.command_velocity(agent.name, 0.0, 0.0)
+            if self.reference is not None and self.merged is not None:
+                self._sample_coverage(now)

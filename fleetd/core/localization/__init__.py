@@ -1,0 +1,1 @@
+"""Where each robot believes it is: the pose sources that feed mapping."""

@@ -1,0 +1,1 @@
+"""Map merging: per-robot grids brought into one shared frame and fused."""

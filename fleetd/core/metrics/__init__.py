@@ -1,0 +1,1 @@
+"""Exploration metrics in sim time (Explore-Bench's definitions)."""

@@ -1,0 +1,72 @@
+"""The end-of-run summary of an exploration mission."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from fleetd.core.fleet.exploration_mission import MissionPhase
+
+if TYPE_CHECKING:
+    from fleetd.core.fleet.exploration_mission import ExplorationMission
+
+
+@dataclass(frozen=True, slots=True)
+class ExplorationSummary:
+    """What an exploration run reports (Explore-Bench metrics, sim time).
+
+    Attributes
+    ----------
+    coverage : float
+        Final fraction of reachable ground-truth free cells that the merged map knows.
+    t90_s, t99_s : float or None
+        Sim time to 90 % and 99 % coverage, s; None when not reached.
+    sim_time_s, wall_time_s, real_time_factor : float
+        Simulated and wall-clock duration, and their ratio.
+    path_length_m : list of float
+        Distance driven per robot, m (ground truth).
+    collisions : int
+        Contact events between a robot and a wall or another robot.
+    complete : bool
+        True when exploration ended because no reachable frontier was left (or the coverage
+        target was met), False when it ran out of time.
+    """
+
+    coverage: float
+    t90_s: float | None
+    t99_s: float | None
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float
+    path_length_m: list[float]
+    collisions: int
+    complete: bool
+    phase: str
+    robots: int
+    goals_assigned: int
+    goals_reached: int
+    goals_failed: int
+    goal_failures: dict[str, int]
+
+
+def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSummary:
+    """Build the summary of a finished (or interrupted) mission."""
+    sim_time = mission.backend.time_s
+    stats = mission.stats
+    return ExplorationSummary(
+        coverage=round(mission.coverage.latest, 6),
+        t90_s=mission.coverage.time_to(0.90),
+        t99_s=mission.coverage.time_to(0.99),
+        sim_time_s=round(sim_time, 3),
+        wall_time_s=round(wall_time_s, 3),
+        real_time_factor=round(sim_time / wall_time_s, 3) if wall_time_s > 0 else 0.0,
+        path_length_m=[round(agent.path_length_m, 3) for agent in mission.agents],
+        collisions=mission.backend.collision_count(),
+        complete=mission.phase is MissionPhase.COMPLETE,
+        phase=mission.phase.value,
+        robots=len(mission.agents),
+        goals_assigned=stats.goals_assigned,
+        goals_reached=stats.goals_reached,
+        goals_failed=stats.goals_failed,
+        goal_failures=dict(stats.failure_codes),
+    )

@@ -1,0 +1,1 @@
+"""Path following and goal navigation (Nav2 controller and bt_navigator semantics)."""

@@ -1,0 +1,243 @@
+"""Regulated pure pursuit (Nav2 RPP): follow a path, slow near obstacles, stop when blocked."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE, MAX_NON_OBSTACLE, NO_INFORMATION
+from fleetd.core.geometry import Pose2D, wrap_angle
+from fleetd.core.navigation.path import cumulative_length, resample_polyline
+
+if TYPE_CHECKING:
+    from fleetd.core.costmap.values import Costmap
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerSettings:
+    """Tuning of the regulated pure pursuit controller (names follow Nav2's RPP parameters).
+
+    Attributes
+    ----------
+    max_linear_mps, max_angular_radps : float
+        Speed limits, m/s and rad/s.
+    lookahead_time_s : float
+        Lookahead distance = speed x this time, clipped to [min_lookahead_m, max_lookahead_m].
+    min_lookahead_m, max_lookahead_m : float
+        Bounds of the lookahead distance, m.
+    goal_tolerance_m : float
+        Distance to the path's end at which the goal counts as reached, m.
+    approach_slow_radius_m, min_approach_mps : float
+        Within this remaining path length the speed falls linearly, not below the minimum.
+    regulated_min_radius_m : float
+        Turns tighter than this radius slow the robot proportionally.
+    obstacle_slow_cost : int
+        Costmap cost (0..252) above which the speed falls with the cost under the robot.
+    collision_check_distance_m : float
+        How far ahead along the path the costmap is checked for a block, m.
+    rotate_to_heading_threshold_rad : float
+        Rotate in place when the carrot is further off the heading than this, rad.
+    rotate_gain : float
+        Proportional gain of in-place rotation, 1/s.
+    linear_accel_mps2 : float
+        Limit on the change of the linear command, m/s^2.
+    """
+
+    max_linear_mps: float = 0.22
+    max_angular_radps: float = 1.8
+    lookahead_time_s: float = 2.0
+    min_lookahead_m: float = 0.25
+    max_lookahead_m: float = 0.9
+    goal_tolerance_m: float = 0.15
+    approach_slow_radius_m: float = 0.4
+    min_approach_mps: float = 0.05
+    regulated_min_radius_m: float = 0.9
+    obstacle_slow_cost: int = 120
+    collision_check_distance_m: float = 0.6
+    rotate_to_heading_threshold_rad: float = 0.8
+    rotate_gain: float = 2.5
+    linear_accel_mps2: float = 2.5
+
+
+class FollowStatus(Enum):
+    """What the controller concluded this cycle."""
+
+    FOLLOWING = "following"
+    ARRIVED = "arrived"
+    BLOCKED = "blocked"
+    NO_PATH = "no_path"
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """One control cycle's velocity command and status."""
+
+    linear: float
+    angular: float
+    status: FollowStatus
+    remaining_m: float
+
+
+_PATH_SPACING_M = 0.05
+_BLOCK_CHECK_START_M = 0.12
+_CLOSEST_SEARCH_WINDOW = 60
+
+
+class RegulatedPurePursuit:
+    """A path follower for a differential-drive robot.
+
+    Parameters
+    ----------
+    settings : ControllerSettings
+        Tuning.
+    """
+
+    def __init__(self, settings: ControllerSettings | None = None) -> None:
+        self.settings = settings or ControllerSettings()
+        self._path = np.zeros((0, 2))
+        self._arc = np.zeros(0)
+        self._index = 0
+        self._last_linear = 0.0
+
+    @property
+    def path(self) -> np.ndarray:
+        """The (N, 2) path being followed, resampled at 5 cm."""
+        return self._path
+
+    def set_path(self, path_xy: np.ndarray) -> None:
+        """Start following a new (N, 2) world path (m)."""
+        self._path = resample_polyline(np.asarray(path_xy, dtype=np.float64), _PATH_SPACING_M)
+        self._arc = cumulative_length(self._path)
+        self._index = 0
+
+    def clear(self) -> None:
+        """Forget the path; the next cycle commands a stop."""
+        self.set_path(np.zeros((0, 2)))
+        self._last_linear = 0.0
+
+    def compute(self, pose: Pose2D, costmap: Costmap, dt: float) -> ControlOutput:
+        """Compute the velocity command for the current pose.
+
+        Parameters
+        ----------
+        pose : Pose2D
+            Robot pose in the costmap's frame.
+        costmap : Costmap
+            The latest costmap (for blocking and speed regulation).
+        dt : float
+            Control period, s (for acceleration limiting).
+        """
+        settings = self.settings
+        if len(self._path) == 0:
+            return self._stop(FollowStatus.NO_PATH, 0.0)
+        self._advance_index(pose)
+        remaining = float(self._arc[-1] - self._arc[self._index])
+        end = self._path[-1]
+        if math.hypot(end[0] - pose.x, end[1] - pose.y) <= settings.goal_tolerance_m:
+            return self._stop(FollowStatus.ARRIVED, 0.0)
+        if self._blocked_ahead(costmap):
+            return self._stop(FollowStatus.BLOCKED, remaining)
+
+        lookahead = float(
+            np.clip(
+                abs(self._last_linear) * settings.lookahead_time_s,
+                settings.min_lookahead_m,
+                settings.max_lookahead_m,
+            )
+        )
+        carrot = self._carrot(pose, lookahead)
+        dx, dy = carrot[0] - pose.x, carrot[1] - pose.y
+        cos_t, sin_t = math.cos(pose.theta), math.sin(pose.theta)
+        local_x, local_y = cos_t * dx + sin_t * dy, -sin_t * dx + cos_t * dy
+        bearing = math.atan2(local_y, local_x)
+        if abs(bearing) > settings.rotate_to_heading_threshold_rad:
+            self._last_linear = 0.0
+            angular = float(
+                np.clip(
+                    settings.rotate_gain * bearing,
+                    -settings.max_angular_radps,
+                    settings.max_angular_radps,
+                )
+            )
+            return ControlOutput(0.0, angular, FollowStatus.FOLLOWING, remaining)
+
+        distance_sq = max(local_x * local_x + local_y * local_y, 1e-9)
+        curvature = 2.0 * local_y / distance_sq
+        linear = settings.max_linear_mps
+        if abs(curvature) > 1e-9:
+            radius = 1.0 / abs(curvature)
+            if radius < settings.regulated_min_radius_m:
+                linear *= radius / settings.regulated_min_radius_m
+        linear *= self._cost_scale(pose, costmap)
+        if remaining < settings.approach_slow_radius_m:
+            linear = min(
+                linear,
+                max(
+                    settings.min_approach_mps,
+                    settings.max_linear_mps * remaining / settings.approach_slow_radius_m,
+                ),
+            )
+        max_change = settings.linear_accel_mps2 * dt
+        linear = float(
+            np.clip(linear, self._last_linear - max_change, self._last_linear + max_change)
+        )
+        angular = linear * curvature
+        if abs(angular) > settings.max_angular_radps:
+            scale = settings.max_angular_radps / abs(angular)
+            linear, angular = linear * scale, angular * scale
+        self._last_linear = linear
+        return ControlOutput(linear, angular, FollowStatus.FOLLOWING, remaining)
+
+    # -- internals ------------------------------------------------------------------------------
+
+    def _stop(self, status: FollowStatus, remaining: float) -> ControlOutput:
+        self._last_linear = 0.0
+        return ControlOutput(0.0, 0.0, status, remaining)
+
+    def _advance_index(self, pose: Pose2D) -> None:
+        window = self._path[self._index : self._index + _CLOSEST_SEARCH_WINDOW]
+        distances = np.hypot(window[:, 0] - pose.x, window[:, 1] - pose.y)
+        self._index += int(np.argmin(distances))
+
+    def _carrot(self, pose: Pose2D, lookahead: float) -> np.ndarray:
+        ahead = self._path[self._index :]
+        distances = np.hypot(ahead[:, 0] - pose.x, ahead[:, 1] - pose.y)
+        beyond = np.nonzero(distances >= lookahead)[0]
+        return ahead[beyond[0]] if len(beyond) else ahead[-1]
+
+    def _path_cells_ahead(self, costmap: Costmap, start_m: float, stop_m: float) -> np.ndarray:
+        origin = self._arc[self._index]
+        window = (self._arc >= origin + start_m) & (self._arc <= origin + stop_m)
+        points = self._path[window]
+        rows, cols = costmap.spec.world_to_cell(points[:, 0], points[:, 1])
+        inside = costmap.spec.contains(rows, cols)
+        return costmap.cost[rows[inside], cols[inside]]
+
+    def _blocked_ahead(self, costmap: Costmap) -> bool:
+        costs = self._path_cells_ahead(
+            costmap, _BLOCK_CHECK_START_M, self.settings.collision_check_distance_m
+        )
+        blocking = costs >= INSCRIBED_INFLATED_OBSTACLE
+        if costmap.unknown_traversable:
+            blocking &= costs != NO_INFORMATION
+        return bool(blocking.any())
+
+    def _cost_scale(self, pose: Pose2D, costmap: Costmap) -> float:
+        row, col = costmap.spec.world_to_cell(pose.x, pose.y)
+        if not costmap.spec.contains(row, col):
+            return 1.0
+        cost = int(costmap.cost[row, col])
+        slow = self.settings.obstacle_slow_cost
+        if cost == NO_INFORMATION or cost <= slow:
+            return 1.0
+        fraction = min(1.0, (cost - slow) / max(1, MAX_NON_OBSTACLE - slow))
+        return 1.0 - 0.6 * fraction
+
+
+def heading_error(pose: Pose2D, target_theta: float) -> float:
+    """Signed heading error (rad) from the pose's heading to a target heading."""
+    return wrap_angle(target_theta - pose.theta)

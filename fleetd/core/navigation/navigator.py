@@ -1,0 +1,217 @@
+"""A NavigateToPose-like navigator: plan, follow, replan, check progress, recover, report."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from fleetd.core.geometry import Pose2D
+from fleetd.core.navigation.controller import FollowStatus, RegulatedPurePursuit
+from fleetd.core.navigation.result import FollowErrorCode, NavResult, NavStatus
+from fleetd.core.planning.result import PlanStatus
+
+if TYPE_CHECKING:
+    from fleetd.core.costmap.values import Costmap
+    from fleetd.core.planning.protocol import Planner
+    from fleetd.core.planning.result import PlanResult
+
+logger = logging.getLogger(__name__)
+
+# Planning failures that no retry can fix: the goal itself is wrong.
+_FATAL_PLAN_CODES = frozenset({PlanStatus.GOAL_OUTSIDE_MAP, PlanStatus.GOAL_OCCUPIED})
+
+
+@dataclass(frozen=True, slots=True)
+class NavigatorSettings:
+    """Replanning, progress checking and retry limits.
+
+    Attributes
+    ----------
+    replan_period_s : float
+        Replan on the latest costmap this often while following, s.
+    min_replan_interval_s : float
+        Never replan more often than this, even when blocked, s.
+    progress_timeout_s, progress_min_distance_m : float
+        Fail with FAILED_TO_MAKE_PROGRESS when the robot moved less than the distance over the
+        timeout (Nav2's SimpleProgressChecker).
+    max_planning_failures : int
+        Consecutive planning failures before the goal fails.
+    planner_timeout_s : float
+        Time budget handed to the planner.
+    backup_speed_mps, backup_duration_s : float
+        The back-up recovery when the robot's own cell is an obstacle on the map.
+    """
+
+    replan_period_s: float = 2.0
+    min_replan_interval_s: float = 0.5
+    progress_timeout_s: float = 12.0
+    progress_min_distance_m: float = 0.1
+    max_planning_failures: int = 8
+    planner_timeout_s: float = 1.0
+    backup_speed_mps: float = -0.08
+    backup_duration_s: float = 1.5
+
+
+class Navigator:
+    """Drives one robot to one goal at a time; call :meth:`update` every control cycle.
+
+    Parameters
+    ----------
+    planner : Planner
+        The global planner plugin.
+    controller : RegulatedPurePursuit
+        The path follower.
+    settings : NavigatorSettings
+        Limits.
+    """
+
+    def __init__(
+        self,
+        planner: Planner,
+        controller: RegulatedPurePursuit | None = None,
+        settings: NavigatorSettings | None = None,
+    ) -> None:
+        self.planner = planner
+        self.controller = controller or RegulatedPurePursuit()
+        self.settings = settings or NavigatorSettings()
+        self.status = NavStatus.IDLE
+        self.goal: Pose2D | None = None
+        self.last_result: NavResult | None = None
+        self.last_plan: PlanResult | None = None
+        self._reset_goal_state(0.0, None)
+
+    def _reset_goal_state(self, now_s: float, pose: Pose2D | None) -> None:
+        self._started_s = now_s
+        self._last_plan_s = -1e9
+        self._plan_failures = 0
+        self._replan_requested = True
+        self._distance_m = 0.0
+        self._last_pose = pose
+        self._progress_anchor = (now_s, pose)
+        self._backup_until_s = -1.0
+        self._recoveries = 0
+        self._replans = 0
+
+    # -- goal lifecycle -------------------------------------------------------------------------
+
+    def start(self, goal: Pose2D, now_s: float, pose: Pose2D) -> None:
+        """Accept a new goal, replacing any active one (which is reported canceled)."""
+        if self.status is NavStatus.ACTIVE:
+            self._finish(NavStatus.CANCELED, 0, "NONE", "preempted by a new goal", now_s)
+        self.goal = goal
+        self.status = NavStatus.ACTIVE
+        self.controller.clear()
+        self._reset_goal_state(now_s, pose)
+
+    def cancel(self, now_s: float, reason: str = "canceled") -> None:
+        """Cancel the active goal, if any."""
+        if self.status is NavStatus.ACTIVE:
+            self._finish(NavStatus.CANCELED, 0, "NONE", reason, now_s)
+
+    @property
+    def active(self) -> bool:
+        """True while a goal is being pursued."""
+        return self.status is NavStatus.ACTIVE
+
+    @property
+    def distance_m(self) -> float:
+        """Distance driven for the current (or last) goal, m."""
+        return self._distance_m
+
+    # -- the control cycle ----------------------------------------------------------------------
+
+    def update(
+        self, now_s: float, pose: Pose2D, costmap: Costmap, dt: float
+    ) -> tuple[float, float]:
+        """Run one control cycle and return the (linear, angular) command, m/s and rad/s."""
+        if self.status is not NavStatus.ACTIVE or self.goal is None:
+            return 0.0, 0.0
+        self._track_distance(pose)
+        if now_s < self._backup_until_s:
+            return self.settings.backup_speed_mps, 0.0
+        if self._progress_failed(now_s, pose):
+            self._finish(
+                NavStatus.FAILED,
+                FollowErrorCode.FAILED_TO_MAKE_PROGRESS,
+                FollowErrorCode.FAILED_TO_MAKE_PROGRESS.name,
+                f"moved less than {self.settings.progress_min_distance_m} m in "
+                f"{self.settings.progress_timeout_s} s",
+                now_s,
+            )
+            return 0.0, 0.0
+        due = now_s - self._last_plan_s >= self.settings.replan_period_s
+        allowed = now_s - self._last_plan_s >= self.settings.min_replan_interval_s
+        if (self._replan_requested or due) and allowed and not self._plan(now_s, pose, costmap):
+            return 0.0, 0.0
+        if self.status is not NavStatus.ACTIVE:
+            return 0.0, 0.0
+        output = self.controller.compute(pose, costmap, dt)
+        if output.status is FollowStatus.ARRIVED:
+            self._finish(NavStatus.SUCCEEDED, 0, "NONE", "goal reached", now_s)
+            return 0.0, 0.0
+        if output.status in (FollowStatus.BLOCKED, FollowStatus.NO_PATH):
+            self._replan_requested = True
+            return 0.0, 0.0
+        return output.linear, output.angular
+
+    def _plan(self, now_s: float, pose: Pose2D, costmap: Costmap) -> bool:
+        """Plan from the current pose; False when the cycle must not drive."""
+        assert self.goal is not None
+        self._last_plan_s = now_s
+        result = self.planner.plan(
+            costmap, pose, self.goal, timeout_s=self.settings.planner_timeout_s
+        )
+        self.last_plan = result
+        if result.ok:
+            self.controller.set_path(result.path_xy)
+            self._plan_failures = 0
+            self._replan_requested = False
+            self._replans += 1
+            return True
+        self._plan_failures += 1
+        self.controller.clear()
+        if (
+            result.status in _FATAL_PLAN_CODES
+            or self._plan_failures > self.settings.max_planning_failures
+        ):
+            self._finish(
+                NavStatus.FAILED, int(result.status), result.status.name, result.message, now_s
+            )
+            return False
+        if result.status is PlanStatus.START_OCCUPIED:
+            logger.debug("start occupied (%s): backing up", result.message)
+            self._recoveries += 1
+            self._backup_until_s = now_s + self.settings.backup_duration_s
+        self._replan_requested = True
+        return False
+
+    def _track_distance(self, pose: Pose2D) -> None:
+        if self._last_pose is not None:
+            self._distance_m += self._last_pose.distance_to(pose)
+        self._last_pose = pose
+
+    def _progress_failed(self, now_s: float, pose: Pose2D) -> bool:
+        anchor_s, anchor_pose = self._progress_anchor
+        if (
+            anchor_pose is None
+            or anchor_pose.distance_to(pose) >= self.settings.progress_min_distance_m
+        ):
+            self._progress_anchor = (now_s, pose)
+            return False
+        return now_s - anchor_s > self.settings.progress_timeout_s
+
+    def _finish(self, status: NavStatus, code: int, name: str, message: str, now_s: float) -> None:
+        self.status = status
+        self.controller.clear()
+        self.last_result = NavResult(
+            status=status,
+            error_code=int(code),
+            error_name=name,
+            message=message,
+            duration_s=now_s - self._started_s,
+            distance_m=self._distance_m,
+            recoveries=self._recoveries,
+            replans=self._replans,
+        )
+        logger.debug("navigation %s: %s", status.value, message)

@@ -1,0 +1,280 @@
+"""The PyBullet world: static walls from a ground-truth map, diff-drive robots, a batched LiDAR.
+
+This is the only module that imports pybullet. Each instance owns its own physics client in
+DIRECT mode, so several simulations can live in one process (tests do that).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet
+
+from fleetd.core.geometry import Pose2D
+from fleetd.core.sim.diffdrive import DiffDriveGeometry, integrate_wheel_odometry
+from fleetd.core.sim.lidar import LidarSpec, ranges_from_fractions, ray_segments
+from fleetd.core.sim.messages import LaserScan, Odometry
+from fleetd.core.world.boxes import wall_boxes
+
+if TYPE_CHECKING:
+    from fleetd.core.world.occupancy_map import OccupancyMap
+
+logger = logging.getLogger(__name__)
+
+WALL_HEIGHT_M = 0.5
+_AXLE_HEIGHT_M = 0.033
+_WHEEL_JOINTS = (0, 1)
+_CASTER_LINK = 2
+_WHEEL_TORQUE_NM = 1.5
+
+
+@dataclass(frozen=True, slots=True)
+class SimSettings:
+    """Rates and sensors of a simulation run.
+
+    Attributes
+    ----------
+    physics_hz : float
+        Physics steps per simulated second.
+    lidar : LidarSpec
+        The LiDAR every robot carries.
+    drive : DiffDriveGeometry
+        Wheel geometry and speed limits of every robot.
+    seed : int
+        Seed of every random choice the simulation makes (sensor noise).
+    """
+
+    physics_hz: float = 60.0
+    lidar: LidarSpec = field(default_factory=LidarSpec)
+    drive: DiffDriveGeometry = field(default_factory=DiffDriveGeometry)
+    seed: int = 0
+
+
+@dataclass(slots=True)
+class _Robot:
+    body: int
+    start: Pose2D
+    command: tuple[float, float] = (0.0, 0.0)
+    wheel_angles: tuple[float, float] = (0.0, 0.0)
+    odom_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
+    odom_twist: tuple[float, float] = (0.0, 0.0)
+    scan: LaserScan | None = None
+
+
+class PyBulletSim:
+    """A simulated fleet in PyBullet; implements :class:`fleetd.core.sim.backend.RobotBackend`.
+
+    Parameters
+    ----------
+    world : OccupancyMap
+        Ground truth. Occupied and unknown cells become static walls (unknown space in a real
+        map is space the robot cannot enter).
+    settings : SimSettings
+        Rates, sensor and drive parameters.
+    """
+
+    def __init__(self, world: OccupancyMap, settings: SimSettings | None = None) -> None:
+        self.settings = settings or SimSettings()
+        self._rng = np.random.default_rng(self.settings.seed)
+        self._client = pybullet.connect(pybullet.DIRECT)
+        self._dt = 1.0 / self.settings.physics_hz
+        self._lidar_period_steps = max(
+            1, round(self.settings.physics_hz / self.settings.lidar.rate_hz)
+        )
+        self._step_count = 0
+        self._robots: dict[str, _Robot] = {}
+        self._robot_bodies: set[int] = set()
+        self._touching: set[tuple[int, int]] = set()
+        self._collisions = 0
+        pybullet.setGravity(0.0, 0.0, -9.81, physicsClientId=self._client)
+        pybullet.setPhysicsEngineParameter(
+            fixedTimeStep=self._dt, numSolverIterations=10, physicsClientId=self._client
+        )
+        plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=self._client)
+        self._floor = pybullet.createMultiBody(0, plane, physicsClientId=self._client)
+        self.wall_body_count = self._build_walls(world)
+
+    # -- construction -------------------------------------------------------------------------
+
+    def _build_walls(self, world: OccupancyMap) -> int:
+        solid = world.occupied_mask() | world.unknown_mask()
+        # Surface-only boxes keep big unknown margins cheap; solid boxes are fewer for thin walls.
+        boxes = min(
+            wall_boxes(solid, surface_only=True), wall_boxes(solid, surface_only=False), key=len
+        )
+        spec = world.spec
+        for row0, col0, row1, col1 in boxes:
+            half = [
+                0.5 * (col1 - col0) * spec.resolution,
+                0.5 * (row1 - row0) * spec.resolution,
+                0.5 * WALL_HEIGHT_M,
+            ]
+            centre = [
+                spec.origin_x + 0.5 * (col0 + col1) * spec.resolution,
+                spec.origin_y + 0.5 * (row0 + row1) * spec.resolution,
+                0.5 * WALL_HEIGHT_M,
+            ]
+            shape = pybullet.createCollisionShape(
+                pybullet.GEOM_BOX, halfExtents=half, physicsClientId=self._client
+            )
+            pybullet.createMultiBody(0, shape, basePosition=centre, physicsClientId=self._client)
+        logger.debug("built %d wall boxes from %d solid cells", len(boxes), int(solid.sum()))
+        return len(boxes)
+
+    def add_robot(self, name: str, pose: Pose2D) -> None:
+        """Spawn a robot at a world pose; ``name`` is its namespace (``bot0``, ...)."""
+        if name in self._robots:
+            raise ValueError(f"a robot named {name!r} already exists")
+        urdf = resources.files("fleetd.core.sim").joinpath("diffbot.urdf")
+        with resources.as_file(urdf) as urdf_path:
+            body = pybullet.loadURDF(
+                str(urdf_path),
+                [pose.x, pose.y, _AXLE_HEIGHT_M + 0.001],
+                pybullet.getQuaternionFromEuler([0.0, 0.0, pose.theta]),
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=self._client,
+            )
+        pybullet.changeDynamics(
+            body,
+            _CASTER_LINK,
+            lateralFriction=0.0,
+            rollingFriction=0.0,
+            spinningFriction=0.0,
+            physicsClientId=self._client,
+        )
+        for joint in _WHEEL_JOINTS:
+            pybullet.changeDynamics(body, joint, lateralFriction=1.2, physicsClientId=self._client)
+        self._robots[name] = _Robot(body=body, start=pose)
+        self._robot_bodies.add(body)
+        self._apply_command(self._robots[name])
+
+    def close(self) -> None:
+        """Disconnect the physics client; the instance is unusable afterwards."""
+        if self._client >= 0:
+            pybullet.disconnect(physicsClientId=self._client)
+            self._client = -1
+
+    def __enter__(self) -> PyBulletSim:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- RobotBackend ---------------------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        """Sim time, s."""
+        return self._step_count * self._dt
+
+    def robot_names(self) -> list[str]:
+        """Namespaces of the robots, in spawn order."""
+        return list(self._robots)
+
+    def command_velocity(self, name: str, linear: float, angular: float) -> None:
+        """Set the body twist of one robot (clipped to its limits); it holds until changed."""
+        robot = self._robots[name]
+        if not (math.isfinite(linear) and math.isfinite(angular)):
+            raise ValueError(f"{name}: velocity command must be finite, got ({linear}, {angular})")
+        robot.command = self.settings.drive.clamp_twist(linear, angular)
+        self._apply_command(robot)
+
+    def step(self, duration_s: float) -> None:
+        """Advance physics by ``duration_s`` (rounded to whole physics steps)."""
+        for _ in range(max(1, round(duration_s / self._dt))):
+            pybullet.stepSimulation(physicsClientId=self._client)
+            self._step_count += 1
+            self._update_odometry()
+            self._count_contacts()
+            if self._step_count % self._lidar_period_steps == 0:
+                self._sweep_lidar()
+
+    def latest_scan(self, name: str) -> LaserScan | None:
+        """The newest scan of one robot, or None before its first sweep."""
+        return self._robots[name].scan
+
+    def odometry(self, name: str) -> Odometry:
+        """Wheel odometry of one robot in its odom frame (identity at its spawn pose)."""
+        robot = self._robots[name]
+        return Odometry(self.time_s, robot.odom_pose, *robot.odom_twist)
+
+    def true_pose(self, name: str) -> Pose2D:
+        """Ground-truth world pose of one robot."""
+        position, orientation = pybullet.getBasePositionAndOrientation(
+            self._robots[name].body, physicsClientId=self._client
+        )
+        yaw = pybullet.getEulerFromQuaternion(orientation)[2]
+        return Pose2D(position[0], position[1], yaw)
+
+    def start_pose(self, name: str) -> Pose2D:
+        """The world pose a robot was spawned at."""
+        return self._robots[name].start
+
+    def collision_count(self) -> int:
+        """Contact events so far between a robot and a wall or another robot."""
+        return self._collisions
+
+    # -- internals ------------------------------------------------------------------------------
+
+    def _apply_command(self, robot: _Robot) -> None:
+        left, right = self.settings.drive.wheel_speeds(*robot.command)
+        pybullet.setJointMotorControlArray(
+            robot.body,
+            list(_WHEEL_JOINTS),
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[left, right],
+            forces=[_WHEEL_TORQUE_NM, _WHEEL_TORQUE_NM],
+            physicsClientId=self._client,
+        )
+
+    def _update_odometry(self) -> None:
+        drive = self.settings.drive
+        for robot in self._robots.values():
+            states = pybullet.getJointStates(
+                robot.body, list(_WHEEL_JOINTS), physicsClientId=self._client
+            )
+            left, right = states[0][0], states[1][0]
+            robot.odom_pose = integrate_wheel_odometry(
+                robot.odom_pose, left - robot.wheel_angles[0], right - robot.wheel_angles[1], drive
+            )
+            robot.wheel_angles = (left, right)
+            left_speed, right_speed = states[0][1], states[1][1]
+            robot.odom_twist = (
+                0.5 * drive.wheel_radius_m * (left_speed + right_speed),
+                drive.wheel_radius_m * (right_speed - left_speed) / drive.wheel_separation_m,
+            )
+
+    def _count_contacts(self) -> None:
+        touching: set[tuple[int, int]] = set()
+        for contact in pybullet.getContactPoints(physicsClientId=self._client):
+            body_a, body_b = contact[1], contact[2]
+            if self._floor in (body_a, body_b):
+                continue
+            if body_a in self._robot_bodies or body_b in self._robot_bodies:
+                touching.add((min(body_a, body_b), max(body_a, body_b)))
+        self._collisions += len(touching - self._touching)
+        self._touching = touching
+
+    def _sweep_lidar(self) -> None:
+        if not self._robots:
+            return
+        names = list(self._robots)
+        poses = [self.true_pose(name) for name in names]
+        lidar = self.settings.lidar
+        starts, ends = ray_segments(lidar, poses)
+        results = pybullet.rayTestBatch(starts, ends, numThreads=0, physicsClientId=self._client)
+        hit = np.fromiter((result[0] >= 0 for result in results), dtype=bool, count=len(results))
+        fraction = np.fromiter(
+            (result[2] for result in results), dtype=np.float64, count=len(results)
+        )
+        ranges = ranges_from_fractions(lidar, fraction, hit, self._rng).reshape(len(names), -1)
+        angles = lidar.angles()
+        for index, name in enumerate(names):
+            self._robots[name].scan = LaserScan(
+                self.time_s, angles, ranges[index], lidar.range_min_m, lidar.range_max_m
+            )

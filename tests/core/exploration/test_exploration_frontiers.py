@@ -1,0 +1,76 @@
+"""Frontier detection on hand-made grids."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fleetd.core.exploration.frontiers import detect_frontiers, frontier_mask
+from fleetd.core.grid import GridSpec
+
+SPEC = GridSpec(0.05, 0.0, 0.0, 40, 30)
+
+
+def _room_with_open_side() -> np.ndarray:
+    """A free room (rows 5..24, cols 5..24) walled on three sides, open to unknown at col 25+."""
+    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
+    occupancy[5:25, 5:25] = 0
+    occupancy[4, 4:26] = 100
+    occupancy[25, 4:26] = 100
+    occupancy[4:26, 4] = 100
+    return occupancy
+
+
+def test_frontier_cells_are_free_cells_next_to_unknown():
+    occupancy = _room_with_open_side()
+    mask = frontier_mask(occupancy)
+    rows, cols = np.nonzero(mask)
+    assert set(cols.tolist()) == {24}
+    assert rows.min() == 5 and rows.max() == 24
+    assert (occupancy[mask] == 0).all()
+
+
+def test_unknown_slivers_inside_walls_are_not_frontiers():
+    occupancy = np.zeros(SPEC.shape, dtype=np.int8)
+    occupancy[:, 10:13] = 100
+    occupancy[5:20, 11] = -1  # the unseen core of a 3-cell wall
+    assert not frontier_mask(occupancy).any()
+
+
+def test_one_cluster_with_a_passable_goal_on_the_frontier():
+    occupancy = _room_with_open_side()
+    passable = occupancy == 0
+    passable[:, 23:] = False  # the frontier column itself is too close to something
+    frontiers = detect_frontiers(occupancy, SPEC, passable, min_cells=5)
+    assert len(frontiers) == 1
+    frontier = frontiers[0]
+    assert frontier.size_cells == 20
+    row, col = frontier.goal_rc
+    assert passable[row, col] and occupancy[row, col] == 0
+    # the goal is the passable cell nearest the cluster centroid, within the search radius
+    assert col == 22 and abs(row - 14.5) <= 1
+    x, y = SPEC.cell_to_world(row, col)
+    assert frontier.goal_xy == (float(x), float(y))
+
+
+def test_small_clusters_are_dropped_and_clusters_sorted_by_size():
+    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
+    occupancy[5:25, 2:12] = 0  # big free block: long frontier
+    occupancy[14:17, 30:33] = 0  # tiny free island: 8 frontier cells
+    passable = occupancy == 0
+    frontiers = detect_frontiers(occupancy, SPEC, passable, min_cells=9)
+    assert len(frontiers) == 1
+    both = detect_frontiers(occupancy, SPEC, passable, min_cells=1)
+    assert [f.size_cells for f in both] == sorted((f.size_cells for f in both), reverse=True)
+    assert len(both) == 2
+
+
+def test_cluster_without_any_reachable_goal_cell_is_dropped():
+    occupancy = _room_with_open_side()
+    passable = np.zeros(SPEC.shape, dtype=bool)
+    assert detect_frontiers(occupancy, SPEC, passable, min_cells=1) == []
+
+
+def test_no_frontier_in_a_closed_room():
+    occupancy = np.full(SPEC.shape, 100, dtype=np.int8)
+    occupancy[5:25, 5:25] = 0
+    assert detect_frontiers(occupancy, SPEC, occupancy == 0) == []

@@ -1,0 +1,58 @@
+"""End to end: a robot in real PyBullet explores a small unknown office until its map is done."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fleetd.assembly import build_exploration
+from fleetd.config import FleetConfig
+from fleetd.core.exploration.occupancy import known_free, known_occupied
+from fleetd.core.fleet.exploration_mission import MissionPhase
+from fleetd.plugins.manager import PluginManager
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def plugins() -> PluginManager:
+    manager = PluginManager()
+    manager.load()
+    return manager
+
+
+def test_one_robot_explores_a_small_office_completely(plugins):
+    config = FleetConfig().with_overrides(
+        {"world.name": "office", "world.size_m": 10.0, "world.seed": 3, "run.max_sim_time_s": 900}
+    )
+    setup = build_exploration(config, plugins)
+    mission = setup.mission
+    try:
+        coverage_at = {}
+        while not mission.done:
+            mission.step()
+            coverage_at.setdefault(int(setup.sim.time_s // 60), mission.coverage.latest)
+        assert mission.phase is MissionPhase.COMPLETE
+        assert mission.coverage.latest >= 0.99
+        # coverage really rose over time, and the log agrees with the final value
+        values = np.array(mission.coverage.values)
+        assert values[0] < 0.5 and values[-1] >= 0.99
+        assert mission.coverage.time_to(0.99) is not None
+        assert setup.sim.collision_count() == 0
+        assert setup.agents[0].path_length_m > 5.0
+
+        # the merged map agrees with the ground truth where it has an opinion
+        merged = mission.merged
+        occupancy = merged.occupancy()
+        rows, cols = np.nonzero(occupancy >= 0)
+        x, y = merged.spec.cell_to_world(rows, cols)
+        truth_rows, truth_cols = setup.world.spec.world_to_cell(x, y)
+        inside = setup.world.spec.contains(truth_rows, truth_cols)
+        truth = setup.world.occupancy[truth_rows[inside], truth_cols[inside]]
+        mapped = occupancy[rows[inside], cols[inside]]
+        free_ok = (known_free(mapped) & (truth == 0)).sum()
+        occupied_ok = (known_occupied(mapped) & (truth == 100)).sum()
+        classified = (known_free(mapped) | known_occupied(mapped)).sum()
+        assert (free_ok + occupied_ok) / classified >= 0.97
+    finally:
+        setup.close()

@@ -1,0 +1,97 @@
+"""Navigation in real PyBullet: the robot reaches goals, refuses bad ones, never hangs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fleetd.core.costmap.inflation_layer import InflationLayer
+from fleetd.core.costmap.layered import LayeredCostmap
+from fleetd.core.geometry import Pose2D
+from fleetd.core.grid import GridSpec
+from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.navigation.result import FollowErrorCode, NavStatus
+from fleetd.core.planning.result import PlanStatus
+from fleetd.core.sim.pybullet_sim import PyBulletSim
+from fleetd.core.world.occupancy_map import OccupancyMap
+from plugins_builtin.astar import AStarPlanner
+
+RES = 0.05
+CONTROL_DT = 0.1
+
+
+def two_rooms() -> OccupancyMap:
+    """Two 3 m rooms joined by a 1 m door, 0.2 m walls; 7 m x 4 m overall."""
+    width, height = round(7.0 / RES), round(4.0 / RES)
+    solid = np.zeros((height, width), dtype=bool)
+    solid[:4, :] = solid[-4:, :] = solid[:, :4] = solid[:, -4:] = True
+    mid = width // 2
+    solid[:, mid - 2 : mid + 2] = True
+    door = slice(height // 2 - 10, height // 2 + 10)
+    solid[door, mid - 2 : mid + 2] = False
+    return OccupancyMap.from_solid(solid, GridSpec(RES, -3.5, -2.0, width, height))
+
+
+def drive(
+    sim: PyBulletSim, navigator: Navigator, costmap, goal: Pose2D, limit_s: float
+) -> NavStatus:
+    navigator.start(goal, sim.time_s, sim.true_pose("bot0"))
+    while navigator.active and sim.time_s < limit_s:
+        pose = sim.true_pose("bot0")
+        linear, angular = navigator.update(sim.time_s, pose, costmap, CONTROL_DT)
+        sim.command_velocity("bot0", linear, angular)
+        sim.step(CONTROL_DT)
+    sim.command_velocity("bot0", 0.0, 0.0)
+    return navigator.status
+
+
+@pytest.fixture
+def world_and_costmap():
+    world = two_rooms()
+    layered = LayeredCostmap(world.spec, inflation_layer=InflationLayer(0.105, 0.45, 3.0))
+    layered.update_from_map(world.occupancy, world.spec)
+    return world, layered.costmap()
+
+
+def test_robot_drives_through_the_door_to_the_goal(world_and_costmap):
+    world, costmap = world_and_costmap
+    with PyBulletSim(world) as sim:
+        sim.add_robot("bot0", Pose2D(-2.3, -1.0, 0.0))
+        navigator = Navigator(AStarPlanner({}))
+        goal = Pose2D(2.4, 1.0, 0.0)
+        status = drive(sim, navigator, costmap, goal, limit_s=90.0)
+        assert status is NavStatus.SUCCEEDED, navigator.last_result
+        assert sim.true_pose("bot0").distance_to(goal) <= 0.2
+        assert sim.collision_count() == 0
+        result = navigator.last_result
+        assert result.error_code == 0
+        # the door forces a detour; the driven distance is near the planned one
+        assert 4.8 < result.distance_m < 7.5
+        assert result.duration_s < 60.0
+
+
+def test_goal_inside_a_wall_fails_at_once_with_goal_occupied(world_and_costmap):
+    world, costmap = world_and_costmap
+    with PyBulletSim(world) as sim:
+        sim.add_robot("bot0", Pose2D(-2.3, -1.0, 0.0))
+        navigator = Navigator(AStarPlanner({}))
+        status = drive(sim, navigator, costmap, Pose2D(0.0, 1.5, 0.0), limit_s=5.0)
+        assert status is NavStatus.FAILED
+        assert navigator.last_result.error_code == PlanStatus.GOAL_OCCUPIED
+        assert "goal" in navigator.last_result.message.lower()
+        assert sim.time_s < 1.0
+
+
+def test_unmapped_obstacle_ends_in_no_progress_not_a_hang(world_and_costmap):
+    world, costmap = world_and_costmap
+    blocked = np.array(world.occupancy)
+    rows, cols = world.spec.world_to_cell(np.array([-1.2]), np.array([-1.0]))
+    blocked[rows[0] - 12 : rows[0] + 12, cols[0] - 2 : cols[0] + 2] = 100  # a block the map lacks
+    with PyBulletSim(OccupancyMap(blocked, world.spec)) as sim:
+        sim.add_robot("bot0", Pose2D(-2.3, -1.0, 0.0))
+        settings = NavigatorSettings(progress_timeout_s=5.0)
+        navigator = Navigator(AStarPlanner({}), settings=settings)
+        status = drive(sim, navigator, costmap, Pose2D(-0.5, -1.0, 0.0), limit_s=60.0)
+        assert status is NavStatus.FAILED
+        assert navigator.last_result.error_code == FollowErrorCode.FAILED_TO_MAKE_PROGRESS
+        assert sim.time_s < 30.0

@@ -1,0 +1,92 @@
+"""The fleetd command line, run as a user runs it: a real process, real exit codes and output."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fleetd.core.world.mapio import load_map
+
+
+def fleetd(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "fleetd", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=cwd,
+        check=False,
+    )
+
+
+def test_plugins_lists_every_role_and_marks_the_selection():
+    result = fleetd("plugins", "--json")
+    assert result.returncode == 0, result.stderr
+    listing = json.loads(result.stdout)
+    assert set(listing) == {"exploration", "planner", "merger", "allocator", "smoother"}
+    names = {role: {entry["name"] for entry in entries} for role, entries in listing.items()}
+    assert {"frontier"} <= names["exploration"]
+    assert {"astar"} <= names["planner"]
+    assert {"hungarian", "greedy"} <= names["allocator"]
+    selected = [e["name"] for e in listing["planner"] if e["selected"]]
+    assert selected == ["astar"]
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--planner", "nope"], "planning.planner = 'nope' is not installed; installed: astar"),
+        (["--set", "exploration.stratgy=x"], "did you mean 'strategy'?"),
+        (["--world", "atlantis"], "unknown world 'atlantis'"),
+        (["--world", "missing.yaml"], "missing.yaml"),
+        (["--robots", "40"], "robots.count"),
+    ],
+)
+def test_bad_input_exits_2_with_one_clear_line(args, expected):
+    result = fleetd("explore", *args)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.startswith("fleetd: error:")]
+    assert len(lines) == 1, result.stderr
+    assert expected in lines[0]
+
+
+def test_toml_syntax_error_names_file_line_and_column(tmp_path):
+    config = tmp_path / "fleetd.toml"
+    config.write_text("[robots]\ncount = = 2\n", encoding="utf-8")
+    result = fleetd("explore", "--config", str(config))
+    assert result.returncode == 2
+    assert f"{config}:2:" in result.stderr
+
+
+@pytest.mark.slow
+def test_explore_json_summary_and_outputs(tmp_path):
+    out = tmp_path / "out"
+    result = fleetd(
+        "explore",
+        "--world", "maze",
+        "--set", "world.size_m=6",
+        "--robots", "1",
+        "--seed", "2",
+        "--max-sim-time", "600",
+        "--out", str(out),
+        "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    for key in ("coverage", "t90_s", "t99_s", "sim_time_s", "wall_time_s", "real_time_factor",
+                "path_length_m", "collisions", "complete"):  # fmt: skip
+        assert key in summary
+    assert summary["complete"] is True
+    assert summary["coverage"] >= 0.99
+    assert summary["collisions"] == 0
+    assert summary["t90_s"] <= summary["t99_s"] <= summary["sim_time_s"]
+    assert len(summary["path_length_m"]) == 1 and summary["path_length_m"][0] > 1.0
+    saved = load_map(out / "map.yaml")
+    assert (saved.occupancy == 0).sum() > 1000 and (saved.occupancy == 100).sum() > 100
+    lines = (out / "coverage.csv").read_text(encoding="utf-8").splitlines()
+    assert lines[0] == "sim_time_s,coverage"
+    assert float(lines[-1].split(",")[1]) == pytest.approx(summary["coverage"], abs=1e-5)
