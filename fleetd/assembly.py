@@ -21,6 +21,7 @@ from fleetd.core.mapping.logodds_map import LogOddsMap
 from fleetd.core.metrics.coverage import CoverageReference
 from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.planning.gridsearch import warm_up
 from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
 from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
@@ -178,6 +179,8 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
     """Load the world, spawn the fleet and assemble the exploration mission."""
     world = load_world(config)
     starts = start_poses(config, world)
+    # Compile (or load from cache) the grid-search kernels now, not inside the first plan.
+    logger.debug("grid-search kernels ready in %.2f s", warm_up())
     sim = PyBulletSim(world, sim_settings(config))
     agents = []
     for index, start in enumerate(starts):

@@ -1,9 +1,11 @@
 """The `frontier` exploration strategy: frontier clusters scored by traversable distance and gain.
 
 Each robot's distance field over the merged costmap gives its traversable distance to every
-frontier goal at once; cost = distance_weight * distance - gain_weight * frontier length, and the
-allocator plugin assigns robots to goals. Robots keep their goal while its frontier lives
-(hysteresis), frontiers near another robot's goal lose gain, failed goals are blacklisted.
+frontier goal at once; cost = distance_weight * distance - gain_weight * frontier length (m), and
+the allocator plugin assigns robots to frontiers. Hysteresis: a robot whose frontier still
+exists gets ``switch_margin_m`` off that frontier's cost, so it only switches for a clearly
+better one, and it follows the frontier as it recedes. Frontiers near another robot's goal lose
+``claim_discount`` of their gain; failed goals are blacklisted by the mission.
 """
 
 from __future__ import annotations
@@ -15,18 +17,21 @@ from typing import Any
 import numpy as np
 
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
-from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView
+from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.geometry import Pose2D
-from fleetd.core.planning.gridsearch import dijkstra_field
+from fleetd.core.planning.coarse_distance import distances_to_goals
 from fleetd.plugins import hookimpl
 
 _DEFAULTS: dict[str, float] = {
     "min_frontier_cells": 8,
     "distance_weight": 1.0,
     "gain_weight": 0.5,
-    "goal_keep_radius_m": 0.6,
+    "keep_radius_m": 1.0,
+    "switch_margin_m": 2.0,
+    "goal_update_m": 0.5,
     "claim_radius_m": 2.5,
     "claim_discount": 0.8,
+    "distance_coarsening": 2,
 }
 
 
@@ -43,66 +48,56 @@ class FrontierStrategy:
                 f"frontier: unknown option {unknown[0]!r}; valid: {', '.join(sorted(_DEFAULTS))}"
             )
         settings = {**_DEFAULTS, **options}
+        for key, value in settings.items():
+            if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"frontier: option {key!r} must be a number >= 0, got {value!r}")
         self.min_frontier_cells = int(settings["min_frontier_cells"])
         self.distance_weight = float(settings["distance_weight"])
         self.gain_weight = float(settings["gain_weight"])
-        self.goal_keep_radius_m = float(settings["goal_keep_radius_m"])
+        self.keep_radius_m = float(settings["keep_radius_m"])
+        self.switch_margin_m = float(settings["switch_margin_m"])
+        self.goal_update_m = float(settings["goal_update_m"])
         self.claim_radius_m = float(settings["claim_radius_m"])
         self.claim_discount = float(settings["claim_discount"])
+        self.distance_coarsening = max(1, int(settings["distance_coarsening"]))
 
     def decide(self, view: ExplorationView) -> ExplorationDecision:
-        """Detect frontiers and assign robots that need a goal (or lost theirs) to them."""
-        passable = view.costmap.passable()
-        frontiers = detect_frontiers(
-            view.occupancy, view.spec, passable, min_cells=self.min_frontier_cells
-        )
-        if frontiers:
-            goals_xy = np.array([frontier.goal_xy for frontier in frontiers])
-            frontiers = [
-                f
-                for f, blocked in zip(
-                    frontiers, view.blacklist.blocked(goals_xy, view.now_s), strict=True
-                )
-                if not blocked
-            ]
+        """Detect frontiers and (re)assign every robot to one."""
+        frontiers = self._live_frontiers(view)
         points = np.array([f.goal_xy for f in frontiers]).reshape(-1, 2)
+        everyone = tuple(robot.name for robot in view.robots)
         if not frontiers or not view.robots:
-            return ExplorationDecision(
-                idle=tuple(r.name for r in view.robots), complete=True, candidate_points=points
-            )
-
+            return ExplorationDecision(idle=everyone, complete=True, candidate_points=points)
         distance = self._distance_matrix(view, frontiers)
-        reachable_any = np.isfinite(distance).any(axis=0)
-        if not reachable_any.any():
+        if not np.isfinite(distance).any():
             return ExplorationDecision(
-                idle=tuple(r.name for r in view.robots),
-                complete=True,
-                candidates=len(frontiers),
-                candidate_points=points,
+                idle=everyone, complete=True, candidates=len(frontiers), candidate_points=points
             )
 
-        keep, claimed = self._kept_goals(view, frontiers)
-        gain_m = np.array([f.size_cells for f in frontiers]) * view.spec.resolution
-        for index in claimed.values():
-            near = np.hypot(*(points - points[index]).T) <= self.claim_radius_m
-            gain_m[near] *= 1.0 - self.claim_discount
-        cost = self.distance_weight * distance - self.gain_weight * gain_m[None, :]
+        current = self._current_frontiers(view.robots, frontiers)
+        cost = self.distance_weight * distance - self.gain_weight * self._gains(
+            view, frontiers, points
+        )
+        for robot_index, frontier_index in current.items():
+            cost[robot_index, frontier_index] -= self.switch_margin_m
         finite = np.isfinite(cost)
         cost = np.where(finite, cost - cost[finite].min() + 1.0, np.inf)
 
-        taken = set(claimed.values())
-        rows = [i for i, robot in enumerate(view.robots) if robot.name not in keep]
-        cols = [j for j in range(len(frontiers)) if j not in taken]
         goals: dict[str, Pose2D] = {}
         assigned: set[str] = set()
-        if rows and cols:
-            sub = cost[np.ix_(rows, cols)]
-            for assignment in view.allocator.assign(sub):
-                robot = view.robots[rows[assignment.robot]]
-                frontier = frontiers[cols[assignment.target]]
-                goals[robot.name] = _goal_pose(robot.pose, frontier)
-                assigned.add(robot.name)
-        idle = tuple(r.name for r in view.robots if r.name not in assigned and r.name not in keep)
+        for assignment in view.allocator.assign(cost):
+            robot = view.robots[assignment.robot]
+            frontier = frontiers[assignment.target]
+            assigned.add(robot.name)
+            goal = _goal_pose(frontier)
+            unchanged = (
+                current.get(assignment.robot) == assignment.target
+                and robot.goal is not None
+                and math.hypot(goal.x - robot.goal.x, goal.y - robot.goal.y) < self.goal_update_m
+            )
+            if not unchanged:
+                goals[robot.name] = goal
+        idle = tuple(name for name in everyone if name not in assigned)
         return ExplorationDecision(
             goals=goals,
             idle=idle,
@@ -111,50 +106,69 @@ class FrontierStrategy:
             candidate_points=points,
         )
 
+    def _live_frontiers(self, view: ExplorationView) -> list[Frontier]:
+        """Frontier clusters with a passable goal that is not blacklisted."""
+        frontiers = detect_frontiers(
+            view.occupancy, view.spec, view.costmap.passable(), min_cells=self.min_frontier_cells
+        )
+        if not frontiers:
+            return []
+        goals_xy = np.array([frontier.goal_xy for frontier in frontiers])
+        blocked = view.blacklist.blocked(goals_xy, view.now_s)
+        return [f for f, out in zip(frontiers, blocked, strict=True) if not out]
+
     def _distance_matrix(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
         """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable."""
         planning_cost = view.costmap.planning_cost()
-        goal_rows = np.array([f.goal_rc[0] for f in frontiers])
-        goal_cols = np.array([f.goal_rc[1] for f in frontiers])
-        distance = np.full((len(view.robots), len(frontiers)), np.inf)
-        for index, robot in enumerate(view.robots):
-            row, col = view.spec.world_to_cell(robot.pose.x, robot.pose.y)
-            if not view.spec.contains(row, col):
-                continue
-            field = dijkstra_field(
-                planning_cost, np.array([[int(row), int(col)]]), view.spec.resolution, 0.0
-            )
-            distance[index] = field[goal_rows, goal_cols]
-        return distance
+        goals_rc = np.array([f.goal_rc for f in frontiers])
+        return np.array(
+            [
+                distances_to_goals(
+                    view.costmap,
+                    (robot.pose.x, robot.pose.y),
+                    goals_rc,
+                    factor=self.distance_coarsening,
+                    planning_cost=planning_cost,
+                )
+                for robot in view.robots
+            ]
+        ).reshape(len(view.robots), len(frontiers))
 
-    def _kept_goals(
-        self, view: ExplorationView, frontiers: list[Frontier]
-    ) -> tuple[set[str], dict[str, int]]:
-        """Robots that keep their current goal (its frontier still exists), and which frontier."""
-        keep: set[str] = set()
-        claimed: dict[str, int] = {}
-        for robot in view.robots:
+    def _current_frontiers(
+        self, robots: tuple[RobotSnapshot, ...], frontiers: list[Frontier]
+    ) -> dict[int, int]:
+        """Robot index -> index of the frontier its current goal still belongs to."""
+        current: dict[int, int] = {}
+        for robot_index, robot in enumerate(robots):
             if robot.goal is None or robot.needs_goal:
                 continue
-            for index, frontier in enumerate(frontiers):
-                if _same_goal(robot.goal, frontier, self.goal_keep_radius_m):
-                    keep.add(robot.name)
-                    claimed[robot.name] = index
-                    break
-        return keep, claimed
+            gaps = [frontier.distance_to(robot.goal.x, robot.goal.y) for frontier in frontiers]
+            nearest = int(np.argmin(gaps))
+            if gaps[nearest] <= self.keep_radius_m:
+                current[robot_index] = nearest
+        return current
+
+    def _gains(
+        self, view: ExplorationView, frontiers: list[Frontier], points: np.ndarray
+    ) -> np.ndarray:
+        """(R, F) information gain, m of frontier, discounted near other robots' goals."""
+        base = np.array([f.size_cells for f in frontiers], dtype=np.float64) * view.spec.resolution
+        gains = np.tile(base, (len(view.robots), 1))
+        for index, robot in enumerate(view.robots):
+            if robot.goal is None:
+                continue
+            near = np.hypot(points[:, 0] - robot.goal.x, points[:, 1] - robot.goal.y)
+            claimed = near <= self.claim_radius_m
+            others = np.arange(len(view.robots)) != index
+            gains[np.ix_(others, claimed)] *= 1.0 - self.claim_discount
+        return gains
 
 
-def _same_goal(goal: Pose2D, frontier: Frontier, radius_m: float) -> bool:
-    return math.hypot(goal.x - frontier.goal_xy[0], goal.y - frontier.goal_xy[1]) <= radius_m
-
-
-def _goal_pose(robot_pose: Pose2D, frontier: Frontier) -> Pose2D:
-    """Goal at the frontier cell, facing from the robot towards the frontier's centroid."""
+def _goal_pose(frontier: Frontier) -> Pose2D:
+    """Goal at the frontier's goal cell, facing the cluster's centroid."""
     heading = math.atan2(
         frontier.centroid_xy[1] - frontier.goal_xy[1], frontier.centroid_xy[0] - frontier.goal_xy[0]
     )
-    if not math.isfinite(heading):
-        heading = robot_pose.theta
     return Pose2D(frontier.goal_xy[0], frontier.goal_xy[1], heading)
 
 

@@ -13,7 +13,7 @@ from fleetd.core.grid import GridSpec
 _EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 # Unknown space thinner than this square is the unobserved inside of a wall or scan noise, not
 # space a robot could reveal: an opening removes it before frontiers are looked for.
-_OPENING = np.ones((5, 5), dtype=bool)
+_OPENING_CELLS = 5
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,12 +30,19 @@ class Frontier:
         Number of frontier cells in the cluster (its information gain).
     centroid_xy : tuple of float
         Mean position of the cluster's cells, m (may lie in a wall; never a goal).
+    cells_xy : (size_cells, 2) float64
+        World coordinates of the cluster's cells, m.
     """
 
     goal_rc: tuple[int, int]
     goal_xy: tuple[float, float]
     size_cells: int
     centroid_xy: tuple[float, float]
+    cells_xy: np.ndarray
+
+    def distance_to(self, x: float, y: float) -> float:
+        """Distance (m) from a world point to the nearest cell of the cluster."""
+        return float(np.hypot(self.cells_xy[:, 0] - x, self.cells_xy[:, 1] - y).min())
 
 
 def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
@@ -52,9 +59,15 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     -------
     (H, W) bool
     """
-    open_unknown = ndimage.binary_opening(unknown(occupancy), structure=_OPENING)
-    near_unknown = ndimage.binary_dilation(open_unknown, structure=_EIGHT_CONNECTED)
-    return known_free(occupancy) & near_unknown
+    # square erosion/dilation as separable minimum/maximum filters: exact and much faster
+    unknown_cells = unknown(occupancy).view(np.uint8)
+    open_unknown = ndimage.maximum_filter(
+        ndimage.minimum_filter(unknown_cells, size=_OPENING_CELLS, mode="nearest"),
+        size=_OPENING_CELLS,
+        mode="constant",
+    )
+    near_unknown = ndimage.maximum_filter(open_unknown, size=3, mode="constant")
+    return known_free(occupancy) & near_unknown.astype(bool)
 
 
 def detect_frontiers(
@@ -104,7 +117,7 @@ def detect_frontiers(
         member = labels[row_slice, col_slice] == label
         member_rows, member_cols = np.nonzero(member)
         centre_row, centre_col = member_rows.mean(), member_cols.mean()
-        reach = ndimage.binary_dilation(member, structure=_EIGHT_CONNECTED, iterations=pad)
+        reach = ndimage.distance_transform_edt(~member) <= pad
         candidates = goal_cells[row_slice, col_slice] & reach
         # prefer cells on the frontier itself, then the ring around it
         on_frontier = candidates & member
@@ -117,12 +130,16 @@ def detect_frontiers(
         goal_col = int(cand_cols[nearest] + col_slice.start)
         goal_x, goal_y = spec.cell_to_world(goal_row, goal_col)
         cx, cy = spec.cell_to_world(centre_row + row_slice.start, centre_col + col_slice.start)
+        cells_x, cells_y = spec.cell_to_world(
+            member_rows + row_slice.start, member_cols + col_slice.start
+        )
         frontiers.append(
             Frontier(
                 goal_rc=(goal_row, goal_col),
                 goal_xy=(float(goal_x), float(goal_y)),
                 size_cells=int(sizes[label]),
                 centroid_xy=(float(cx), float(cy)),
+                cells_xy=np.column_stack((cells_x, cells_y)),
             )
         )
     frontiers.sort(key=lambda frontier: -frontier.size_cells)

@@ -70,7 +70,7 @@ class MissionSettings:
     control_hz: float = 10.0
     map_update_period_s: float = 1.0
     costmap_period_s: float = 0.5
-    decision_period_s: float = 3.0
+    decision_period_s: float = 2.0
     coverage_period_s: float = 1.0
     until_coverage: float = 1.0
     max_sim_time_s: float = 1800.0
@@ -247,6 +247,11 @@ class ExplorationMission:
             agent.navigator.start(goal, now, pose)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
+        for name in decision.idle:
+            if self.goals.get(name) is not None:
+                by_name[name].navigator.cancel(now, "no frontier left for this robot")
+                by_name[name].navigator.status = NavStatus.IDLE
+                self.goals[name] = None
         busy = any(goal is not None for goal in self.goals.values())
         if decision.complete and not busy:
             self._finish_exploration(now)

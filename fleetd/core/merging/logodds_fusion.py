@@ -7,16 +7,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.merging.maps import MergedMap
-from fleetd.core.merging.warp import covering_spec, transformed_bounds, warp_into
+from fleetd.core.merging.warp import WarpPlan, covering_spec, plan_warp, transformed_bounds
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
+    from fleetd.core.geometry import Pose2D
+    from fleetd.core.grid import GridSpec
     from fleetd.core.merging.maps import RobotMap
+
+PlanCache = dict[str, tuple[tuple["GridSpec", "Pose2D", "GridSpec"], WarpPlan]]
+"""Warp plans kept between merges, by robot name, with the geometry they were made for."""
 
 
 def fuse_log_odds(
-    maps: Sequence[RobotMap], *, l_min: float = -2.0, l_max: float = 3.5
+    maps: Sequence[RobotMap],
+    *,
+    l_min: float = -2.0,
+    l_max: float = 3.5,
+    plans: PlanCache | None = None,
 ) -> MergedMap:
     """Sum the log-odds of every map with a known frame, per shared-frame cell, clamped.
 
@@ -28,6 +37,9 @@ def fuse_log_odds(
         Maps whose ``frame_in_world`` is set; others are skipped. All share one resolution.
     l_min, l_max : float
         Clamping bounds of the fused log-odds.
+    plans : dict, optional
+        A cache of warp plans, reused while a robot's map geometry, frame and the merged
+        geometry stay the same (pass the same dict to every call).
 
     Raises
     ------
@@ -41,28 +53,27 @@ def fuse_log_odds(
     if len(resolutions) != 1:
         names = ", ".join(f"{m.name}={m.spec.resolution}" for m in placed)
         raise ValueError(f"robot maps have different resolutions ({names}); resample them first")
-    resolution = resolutions.pop()
+    frames: dict[str, Pose2D] = {m.name: m.frame_in_world for m in placed if m.frame_in_world}
     spec = covering_spec(
-        [transformed_bounds(m.spec, m.frame_in_world) for m in placed if m.frame_in_world],
-        resolution,
+        [transformed_bounds(m.spec, frames[m.name]) for m in placed], resolutions.pop()
     )
+    cache: PlanCache = {} if plans is None else plans
     log_odds = np.zeros(spec.shape, dtype=np.float32)
     observed = np.zeros(spec.shape, dtype=bool)
     for robot_map in placed:
-        assert robot_map.frame_in_world is not None
-        window, values = warp_into(
-            robot_map.log_odds, robot_map.spec, robot_map.frame_in_world, spec, 0.0
-        )
-        log_odds[window] += values
-        _, seen = warp_into(
-            robot_map.observed, robot_map.spec, robot_map.frame_in_world, spec, False
-        )
-        observed[window] |= seen
+        key = (robot_map.spec, frames[robot_map.name], spec)
+        cached = cache.get(robot_map.name)
+        if cached is None or cached[0] != key:
+            cached = (key, plan_warp(robot_map.spec, frames[robot_map.name], spec))
+            cache[robot_map.name] = cached
+        plan = cached[1]
+        log_odds[plan.window] += plan.apply(robot_map.log_odds, 0.0)
+        observed[plan.window] |= plan.apply(robot_map.observed, False)
     np.clip(log_odds, l_min, l_max, out=log_odds)
     return MergedMap(
         log_odds=log_odds,
         observed=observed,
         spec=spec,
-        frames={m.name: m.frame_in_world for m in placed if m.frame_in_world is not None},
+        frames=frames,
         scores={m.name: 1.0 for m in placed},
     )

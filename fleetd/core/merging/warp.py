@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import ndimage
 
 from fleetd.core.grid import GridSpec
 
@@ -38,70 +38,81 @@ def covering_spec(bounds: list[tuple[float, float, float, float]], resolution: f
     return GridSpec(resolution, x_min, y_min, width, height)
 
 
+@dataclass(frozen=True, slots=True)
+class WarpPlan:
+    """Nearest-neighbour resampling of one robot grid onto a window of a shared-frame grid.
+
+    The plan depends only on the two grid geometries and the frame, so it is computed once and
+    reused for every merge until a map grows or the frame changes.
+
+    Attributes
+    ----------
+    window : tuple of slice
+        Rows and columns of the target grid the source covers.
+    target_flat : (n,) int64
+        Flat indices (into the window) of the cells whose centre falls inside the source.
+    source_flat : (n,) int64
+        Flat indices (into the source grid) sampled for those cells.
+    shape : tuple of int
+        Shape of the window.
+    """
+
+    window: tuple[slice, slice]
+    target_flat: np.ndarray
+    source_flat: np.ndarray
+    shape: tuple[int, int]
+
+    def apply(self, source: np.ndarray, fill: float | bool) -> np.ndarray:
+        """Return the window's values sampled from ``source``; ``fill`` where it has none."""
+        out = np.full(self.shape, fill, dtype=source.dtype)
+        out.reshape(-1)[self.target_flat] = source.reshape(-1)[self.source_flat]
+        return out
+
+
+def plan_warp(source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec) -> WarpPlan:
+    """Plan the resampling of a grid in a robot frame onto a shared-frame grid.
+
+    Parameters
+    ----------
+    source_spec : GridSpec
+        The robot grid's geometry in its own frame.
+    frame : Pose2D
+        Pose of the robot frame in the shared frame.
+    target_spec : GridSpec
+        The shared-frame grid (same resolution).
+    """
+    res = target_spec.resolution
+    x_min, x_max, y_min, y_max = transformed_bounds(source_spec, frame)
+    row0 = max(0, math.floor((y_min - target_spec.origin_y) / res))
+    col0 = max(0, math.floor((x_min - target_spec.origin_x) / res))
+    row1 = min(target_spec.height, math.ceil((y_max - target_spec.origin_y) / res))
+    col1 = min(target_spec.width, math.ceil((x_max - target_spec.origin_x) / res))
+    shape = (max(0, row1 - row0), max(0, col1 - col0))
+    window = (slice(row0, row0 + shape[0]), slice(col0, col0 + shape[1]))
+    rows, cols = np.indices(shape)
+    x, y = target_spec.cell_to_world(rows + row0, cols + col0)
+    cos_t, sin_t = math.cos(frame.theta), math.sin(frame.theta)
+    dx, dy = x - frame.x, y - frame.y
+    source_rows, source_cols = source_spec.world_to_cell(
+        cos_t * dx + sin_t * dy, -sin_t * dx + cos_t * dy
+    )
+    inside = source_spec.contains(source_rows, source_cols).reshape(-1)
+    target_flat = np.flatnonzero(inside)
+    source_flat = (source_rows.reshape(-1) * source_spec.width + source_cols.reshape(-1))[inside]
+    return WarpPlan(window, target_flat, source_flat, shape)
+
+
 def warp_into(
     source: np.ndarray, source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec, fill: float
 ) -> tuple[tuple[slice, slice], np.ndarray]:
     """Resample ``source`` (in its own frame) onto the cells of ``target_spec`` (shared frame).
-
-    Parameters
-    ----------
-    source : (h, w) array
-        The robot grid.
-    source_spec : GridSpec
-        Its geometry in the robot frame; same resolution as ``target_spec``.
-    frame : Pose2D
-        Pose of the robot frame in the shared frame.
-    target_spec : GridSpec
-        The shared-frame grid.
-    fill : float
-        Value for target cells outside the source.
 
     Returns
     -------
     window : tuple of slice
         The rows and columns of the target grid the result covers.
     values : array
-        Nearest-neighbour samples of ``source`` for the window's cells.
+        Nearest-neighbour samples of ``source`` for the window's cells, ``fill`` elsewhere.
     """
-    res = target_spec.resolution
-    x_min, x_max, y_min, y_max = transformed_bounds(source_spec, frame)
-    row0 = max(0, (math.floor((y_min - target_spec.origin_y) / res)))
-    col0 = max(0, (math.floor((x_min - target_spec.origin_x) / res)))
-    row1 = min(target_spec.height, (math.ceil((y_max - target_spec.origin_y) / res)))
-    col1 = min(target_spec.width, (math.ceil((x_max - target_spec.origin_x) / res)))
-    window = (slice(row0, max(row0, row1)), slice(col0, max(col0, col1)))
-    shape = (max(0, row1 - row0), max(0, col1 - col0))
-    cos_t, sin_t = math.cos(frame.theta), math.sin(frame.theta)
-    # world position of the window's cell (0, 0) centre, relative to the robot frame origin
-    dx = target_spec.origin_x + (col0 + 0.5) * res - frame.x
-    dy = target_spec.origin_y + (row0 + 0.5) * res - frame.y
-    col_offset = (cos_t * dx + sin_t * dy - source_spec.origin_x) / res - 0.5
-    row_offset = (-sin_t * dx + cos_t * dy - source_spec.origin_y) / res - 0.5
-    if abs(sin_t) < 1e-12 and cos_t > 0:
-        shift_row, shift_col = round(row_offset), round(col_offset)
-        if abs(shift_row - row_offset) < 1e-6 and abs(shift_col - col_offset) < 1e-6:
-            return window, _shifted_copy(source, shift_row, shift_col, shape, fill)
-    matrix = np.array([[cos_t, -sin_t], [sin_t, cos_t]])
-    values = ndimage.affine_transform(
-        source,
-        matrix,
-        offset=(row_offset, col_offset),
-        output_shape=shape,
-        order=0,
-        mode="constant",
-        cval=fill,
-    )
-    return window, values
-
-
-def _shifted_copy(
-    source: np.ndarray, row_shift: int, col_shift: int, shape: tuple[int, int], fill: float
-) -> np.ndarray:
-    """``out[r, c] = source[r + row_shift, c + col_shift]`` where inside, else ``fill``."""
-    out = np.full(shape, fill, dtype=source.dtype)
-    r0, c0 = max(0, -row_shift), max(0, -col_shift)
-    r1 = min(shape[0], source.shape[0] - row_shift)
-    c1 = min(shape[1], source.shape[1] - col_shift)
-    if r1 > r0 and c1 > c0:
-        out[r0:r1, c0:c1] = source[r0 + row_shift : r1 + row_shift, c0 + col_shift : c1 + col_shift]
-    return out
+    plan = plan_warp(source_spec, frame, target_spec)
+    return plan.window, plan.apply(source, fill)

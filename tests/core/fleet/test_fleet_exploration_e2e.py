@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
@@ -27,11 +28,17 @@ def test_one_robot_explores_a_small_office_completely(plugins):
     )
     setup = build_exploration(config, plugins)
     mission = setup.mission
+    world = setup.world
+    clearance_m = ndimage.distance_transform_edt(world.free_mask()) * world.spec.resolution
     try:
-        coverage_at = {}
+        closest_m = np.inf
         while not mission.done:
             mission.step()
-            coverage_at.setdefault(int(setup.sim.time_s // 60), mission.coverage.latest)
+            pose = setup.sim.true_pose("bot0")
+            row, col = world.spec.world_to_cell(pose.x, pose.y)
+            closest_m = min(closest_m, clearance_m[row, col])
+        # the robot centre never came closer to a wall than its body allows
+        assert closest_m >= 0.09
         assert mission.phase is MissionPhase.COMPLETE
         assert mission.coverage.latest >= 0.99
         # coverage really rose over time, and the log agrees with the final value

@@ -1,0 +1,89 @@
+"""Traversable distances from one robot to many goals on a coarsened costmap.
+
+Exploration and allocation rank goals by traversable distance many times a minute; an exact
+field at 0.05 m costs tens of milliseconds on a 25 m map. Max-pooling the planning cost over
+``factor x factor`` blocks keeps every impassable cell impassable (the coarse map is never more
+permissive than the fine one) and divides the work by ``factor**2``. Navigation still plans on
+the full-resolution costmap.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE
+from fleetd.core.planning.gridsearch import dijkstra_field
+
+if TYPE_CHECKING:
+    from fleetd.core.costmap.values import Costmap
+
+
+def max_pool(cost: np.ndarray, factor: int) -> np.ndarray:
+    """Block maximum of a (H, W) cost grid; edge blocks are padded with the highest cost.
+
+    Returns
+    -------
+    (ceil(H / factor), ceil(W / factor)) same dtype as ``cost``
+    """
+    if factor == 1:
+        return cost
+    height, width = cost.shape
+    pad_h, pad_w = -height % factor, -width % factor
+    padded = np.pad(cost, ((0, pad_h), (0, pad_w)), constant_values=np.iinfo(cost.dtype).max)
+    blocks = padded.reshape(padded.shape[0] // factor, factor, padded.shape[1] // factor, factor)
+    return blocks.max(axis=(1, 3))
+
+
+def distances_to_goals(
+    costmap: Costmap,
+    source_xy: tuple[float, float],
+    goals_rc: np.ndarray,
+    *,
+    factor: int = 2,
+    planning_cost: np.ndarray | None = None,
+) -> np.ndarray:
+    """Geodesic distance (m) from one point to many goal cells over passable space.
+
+    Parameters
+    ----------
+    costmap : Costmap
+        The full-resolution costmap.
+    source_xy : (float, float)
+        The robot's position, m.
+    goals_rc : (G, 2) int
+        Goal cells of ``costmap``.
+    factor : int
+        Coarsening factor (1 = exact at the costmap's resolution).
+    planning_cost : (H, W) uint8, optional
+        ``costmap.planning_cost()`` if the caller already has it.
+
+    Returns
+    -------
+    (G,) float64
+        Distance in metres, ``inf`` where a goal cannot be reached (or the source is off the
+        map). A goal whose coarse block is impassable takes the best passable neighbouring
+        block, plus one coarse step.
+    """
+    goals_rc = np.asarray(goals_rc, dtype=np.int64).reshape(-1, 2)
+    distances = np.full(len(goals_rc), np.inf)
+    spec = costmap.spec
+    row, col = spec.world_to_cell(source_xy[0], source_xy[1])
+    if len(goals_rc) == 0 or not spec.contains(row, col):
+        return distances
+    cost = costmap.planning_cost() if planning_cost is None else planning_cost
+    coarse = max_pool(cost, factor)
+    step = spec.resolution * factor
+    field = dijkstra_field(coarse, np.array([[row // factor, col // factor]]), step, 0.0)
+    padded = np.pad(field, 1, constant_values=np.inf)
+    goal_rows, goal_cols = goals_rc[:, 0] // factor + 1, goals_rc[:, 1] // factor + 1
+    direct = padded[goal_rows, goal_cols]
+    around = np.full(len(goals_rc), np.inf)
+    for d_row in (-1, 0, 1):
+        for d_col in (-1, 0, 1):
+            if d_row or d_col:
+                around = np.minimum(around, padded[goal_rows + d_row, goal_cols + d_col])
+    blocked = coarse[goal_rows - 1, goal_cols - 1] >= INSCRIBED_INFLATED_OBSTACLE
+    distances[:] = np.where(blocked, around + step, direct)
+    return distances

@@ -1,0 +1,102 @@
+"""The `frontier` strategy on hand-made maps: assignment, hysteresis, coordination, completion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
+from fleetd.core.exploration.blacklist import GoalBlacklist
+from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
+from fleetd.core.geometry import Pose2D
+from fleetd.core.grid import GridSpec
+from plugins_builtin.frontier import FrontierStrategy
+from plugins_builtin.hungarian import HungarianAllocator
+
+SPEC = GridSpec(0.05, 0.0, 0.0, 200, 60)  # 10 m x 3 m corridor
+
+
+def corridor(known_from: int, known_to: int) -> np.ndarray:
+    """Known free between two columns, unknown beyond both ends, walls along the sides."""
+    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
+    occupancy[:, known_from:known_to] = 0
+    occupancy[:3, known_from:known_to] = 100
+    occupancy[-3:, known_from:known_to] = 100
+    return occupancy
+
+
+def view_of(occupancy, robots, now=0.0, blacklist=None) -> ExplorationView:
+    cost = np.where(occupancy < 0, NO_INFORMATION, FREE_SPACE).astype(np.uint8)
+    cost[occupancy >= 65] = LETHAL_OBSTACLE
+    return ExplorationView(
+        now_s=now,
+        occupancy=occupancy,
+        spec=SPEC,
+        costmap=Costmap(cost, SPEC),
+        robots=tuple(robots),
+        allocator=HungarianAllocator({}),
+        blacklist=blacklist or GoalBlacklist(),
+    )
+
+
+def idle(name, x, y=1.5):
+    return RobotSnapshot(name, Pose2D(x, y, 0.0), None, needs_goal=True)
+
+
+def test_two_robots_take_the_two_ends_of_the_corridor():
+    occupancy = corridor(60, 140)  # known 3..7 m; frontiers at x=3 and x=7
+    decision = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 3.5), idle("b", 6.5)]))
+    assert not decision.complete
+    assert decision.goals["a"].x < 3.2 and decision.goals["b"].x > 6.8
+    for goal in decision.goals.values():
+        row, col = SPEC.world_to_cell(goal.x, goal.y)
+        assert occupancy[row, col] == 0
+
+
+def test_a_robot_keeps_its_frontier_unless_another_is_clearly_better():
+    occupancy = corridor(60, 140)
+    strategy = FrontierStrategy({"switch_margin_m": 2.0})
+    # at x = 5.4 the right frontier is 0.8 m nearer, less than the margin: keep the left one
+    current = Pose2D(3.0, 1.5, np.pi)
+    robot = RobotSnapshot("a", Pose2D(5.4, 1.5, 0.0), current, needs_goal=False)
+    decision = strategy.decide(view_of(occupancy, [robot]))
+    assert "a" not in decision.goals  # goal unchanged
+    # at x = 6.8 the right frontier is 3.6 m nearer: switch
+    robot = RobotSnapshot("a", Pose2D(6.8, 1.5, 0.0), current, needs_goal=False)
+    assert strategy.decide(view_of(occupancy, [robot])).goals["a"].x > 6.8
+
+
+def test_more_robots_than_frontiers_leaves_the_rest_idle():
+    occupancy = corridor(0, 140)  # only the right end is open
+    decision = FrontierStrategy({}).decide(
+        view_of(occupancy, [idle("a", 1.0), idle("b", 5.0), idle("c", 6.0)])
+    )
+    assert set(decision.goals) == {"c"}
+    assert set(decision.idle) == {"a", "b"}
+
+
+def test_blacklisted_and_unreachable_frontiers_end_exploration():
+    occupancy = corridor(0, 140)
+    blacklist = GoalBlacklist(radius_m=0.6, ttl_s=30.0)
+    first = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)]))
+    goal = first.goals["a"]
+    blacklist.add(goal.x, goal.y, now_s=0.0)
+    decision = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)], 1.0, blacklist))
+    assert decision.complete and decision.goals == {}
+    # after the entry expires the frontier is back
+    later = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)], 31.0, blacklist))
+    assert not later.complete
+    walled = occupancy.copy()
+    walled[:, 100:104] = 100  # a wall between the robot and the frontier
+    assert FrontierStrategy({}).decide(view_of(walled, [idle("a", 1.0)])).complete
+
+
+def test_closed_map_is_complete():
+    occupancy = corridor(0, 200)
+    assert FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)])).complete
+
+
+@pytest.mark.parametrize("options", [{"nope": 1}, {"gain_weight": -1.0}, {"gain_weight": "x"}])
+def test_bad_options_name_the_option(options):
+    with pytest.raises(ValueError, match=next(iter(options))):
+        FrontierStrategy(options)
