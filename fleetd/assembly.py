@@ -8,9 +8,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fleetd.core.costmap.fleet_costmap import RobotCostmap, StaticCostmap
 from fleetd.core.costmap.inflation_layer import InflationLayer
-from fleetd.core.costmap.layered import LayeredCostmap
 from fleetd.core.costmap.obstacle_layer import ObstacleLayer
+from fleetd.core.costmap.static_layer import StaticLayer
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.fleet.agent import RobotAgent
 from fleetd.core.fleet.exploration_mission import ExplorationMission, MissionSettings
@@ -37,6 +38,8 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 _START_SEED_STREAM = 1
+# Frontier goals are approximate: one that turns out to touch an obstacle moves this far.
+_EXPLORATION_GOAL_RELAX_M = 0.4
 
 
 @dataclass(slots=True)
@@ -99,23 +102,39 @@ def sim_settings(config: FleetConfig) -> SimSettings:
     )
 
 
-def build_costmap(config: FleetConfig) -> LayeredCostmap:
-    """A robot's layered costmap from ``[costmap]``."""
+def build_inflation(config: FleetConfig) -> InflationLayer:
+    """The inflation layer of ``[costmap]``."""
+    costmap = config.costmap
+    return InflationLayer(
+        costmap.inscribed_radius_m, costmap.inflation_radius_m, costmap.cost_scaling_factor
+    )
+
+
+def build_static_costmap(config: FleetConfig) -> StaticCostmap:
+    """The fleet's shared static costmap (merged map + inflation) from ``[costmap]``."""
+    costmap = config.costmap
+    return StaticCostmap(
+        StaticLayer(),
+        build_inflation(config),
+        unknown_traversable=costmap.unknown_traversable,
+        unknown_cost=costmap.unknown_cost,
+    )
+
+
+def build_robot_costmap(config: FleetConfig) -> RobotCostmap:
+    """A robot's local costmap layers from ``[costmap]``."""
     costmap = config.costmap
     spec = GridSpec(config.mapping.resolution, 0.0, 0.0, 1, 1)
-    return LayeredCostmap(
-        spec,
-        obstacle_layer=ObstacleLayer(
+    return RobotCostmap(
+        ObstacleLayer(
             spec,
             obstacle_max_range_m=costmap.obstacle_max_range_m,
             raytrace_max_range_m=costmap.raytrace_max_range_m,
             mark_ttl_s=costmap.obstacle_mark_ttl_s or None,
         ),
-        inflation_layer=InflationLayer(
-            costmap.inscribed_radius_m, costmap.inflation_radius_m, costmap.cost_scaling_factor
-        ),
-        unknown_traversable=costmap.unknown_traversable,
-        unknown_cost=costmap.unknown_cost,
+        build_inflation(config),
+        robot_radius_m=config.robots.radius_m,
+        window_m=costmap.obstacle_max_range_m + costmap.inflation_radius_m,
     )
 
 
@@ -149,6 +168,7 @@ def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
             progress_min_distance_m=navigation.progress_min_distance_m,
             max_planning_failures=navigation.max_replans,
             planner_timeout_s=config.planning.timeout_s,
+            goal_relax_radius_m=_EXPLORATION_GOAL_RELAX_M,
         ),
     )
 
@@ -170,7 +190,8 @@ def build_agent(
             l_min=mapping.l_min,
             l_max=mapping.l_max,
         ),
-        costmap=build_costmap(config),
+        costmap=build_robot_costmap(config),
+        body_radius_m=config.robots.radius_m + 0.05,
         navigator=build_navigator(config, plugins),
     )
 
@@ -209,6 +230,7 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
         ),
         merger=plugins.mergers.create(merger_name, config.plugin_options(merger_name)),
         allocator=plugins.allocators.create(allocator_name, config.plugin_options(allocator_name)),
+        static_costmap=build_static_costmap(config),
         settings=MissionSettings(
             control_hz=config.sim.control_hz,
             until_coverage=exploration.until_coverage,
@@ -217,7 +239,11 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
             sensor_range_m=config.sim.lidar_range_max,
         ),
         reference=reference,
-        blacklist=GoalBlacklist(exploration.blacklist_radius_m, exploration.blacklist_ttl_s),
+        blacklist=GoalBlacklist(
+            exploration.blacklist_radius_m,
+            exploration.blacklist_ttl_s,
+            exploration.blacklist_max_failures,
+        ),
     )
     logger.info(
         "world %s: %dx%d cells, %d wall boxes, %d robot(s)",

@@ -86,13 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def setup_logging(verbosity: int, quiet: bool) -> None:
-    """One logging setup for the process: stderr, level from -v flags."""
-    level = logging.WARNING if quiet and verbosity == 0 else logging.INFO
-    if verbosity >= 2:
-        level = logging.DEBUG
-    elif verbosity == 1:
-        level = logging.INFO
+def setup_logging(verbosity: int) -> None:
+    """One logging setup for the process: stderr; warnings, -v info, -vv debug."""
+    level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbosity, 2)]
     logging.basicConfig(
         level=level, stream=sys.stderr, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
@@ -140,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fleetd`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    setup_logging(args.verbose, quiet=args.json)
+    setup_logging(args.verbose)
     try:
         return _dispatch(args)
     except UsageError as error:

@@ -19,7 +19,7 @@ import numpy as np
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.geometry import Pose2D
-from fleetd.core.planning.coarse_distance import distances_to_goals
+from fleetd.core.planning.coarse_distance import distances_to_goals, max_pool
 from fleetd.plugins import hookimpl
 
 _DEFAULTS: dict[str, float] = {
@@ -31,7 +31,7 @@ _DEFAULTS: dict[str, float] = {
     "goal_update_m": 0.5,
     "claim_radius_m": 2.5,
     "claim_discount": 0.8,
-    "distance_coarsening": 2,
+    "distance_coarsening": 3,
 }
 
 
@@ -63,15 +63,25 @@ class FrontierStrategy:
 
     def decide(self, view: ExplorationView) -> ExplorationDecision:
         """Detect frontiers and (re)assign every robot to one."""
-        frontiers = self._live_frontiers(view)
-        points = np.array([f.goal_xy for f in frontiers]).reshape(-1, 2)
+        found = detect_frontiers(
+            view.occupancy, view.spec, view.costmap.passable(), min_cells=self.min_frontier_cells
+        )
+        goals_xy = np.array([f.goal_xy for f in found]).reshape(-1, 2)
+        blocked = view.blacklist.blocked(goals_xy, view.now_s)
+        # places that failed a few times are given up; ones that failed recently wait
+        waiting = bool((blocked & ~view.blacklist.abandoned(goals_xy)).any())
+        frontiers = [f for f, out in zip(found, blocked, strict=True) if not out]
+        points = goals_xy[~blocked]
         everyone = tuple(robot.name for robot in view.robots)
         if not frontiers or not view.robots:
-            return ExplorationDecision(idle=everyone, complete=True, candidate_points=points)
+            return ExplorationDecision(idle=everyone, complete=not waiting, candidate_points=points)
         distance = self._distance_matrix(view, frontiers)
         if not np.isfinite(distance).any():
             return ExplorationDecision(
-                idle=everyone, complete=True, candidates=len(frontiers), candidate_points=points
+                idle=everyone,
+                complete=not waiting,
+                candidates=len(frontiers),
+                candidate_points=points,
             )
 
         current = self._current_frontiers(view.robots, frontiers)
@@ -106,20 +116,9 @@ class FrontierStrategy:
             candidate_points=points,
         )
 
-    def _live_frontiers(self, view: ExplorationView) -> list[Frontier]:
-        """Frontier clusters with a passable goal that is not blacklisted."""
-        frontiers = detect_frontiers(
-            view.occupancy, view.spec, view.costmap.passable(), min_cells=self.min_frontier_cells
-        )
-        if not frontiers:
-            return []
-        goals_xy = np.array([frontier.goal_xy for frontier in frontiers])
-        blocked = view.blacklist.blocked(goals_xy, view.now_s)
-        return [f for f, out in zip(frontiers, blocked, strict=True) if not out]
-
     def _distance_matrix(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
         """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable."""
-        planning_cost = view.costmap.planning_cost()
+        coarse = max_pool(view.costmap.planning_cost(), self.distance_coarsening)
         goals_rc = np.array([f.goal_rc for f in frontiers])
         return np.array(
             [
@@ -128,7 +127,7 @@ class FrontierStrategy:
                     (robot.pose.x, robot.pose.y),
                     goals_rc,
                     factor=self.distance_coarsening,
-                    planning_cost=planning_cost,
+                    coarse_cost=coarse,
                 )
                 for robot in view.robots
             ]

@@ -79,7 +79,7 @@ def test_empty_file_and_empty_mapping_equal_the_defaults(write_config):
 
 def test_every_setting_has_help_and_a_default_inside_its_bounds():
     infos = settings()
-    assert len(infos) > 60
+    assert len(infos) > 50
     for info in infos:
         assert info.help, info.key
         if info.choices is not None:

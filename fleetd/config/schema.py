@@ -182,20 +182,17 @@ class ExplorationConfig:
     """[exploration]: frontier selection."""
 
     strategy: str = setting("frontier", "name of the installed exploration strategy plugin")
-    min_frontier_cells: int = setting(
-        8, "frontiers with fewer cells are ignored", min=1, max=1_000_000
-    )
-    gain_weight: float = setting(
-        1.0, "weight of a frontier's information gain in its score", min=0.0, max=1000.0
-    )
-    distance_weight: float = setting(
-        1.0, "weight of the travel distance to a frontier in its score", min=0.0, max=1000.0
-    )
     blacklist_radius_m: float = setting(
         0.5, "radius around an unreachable goal where no new goal is chosen, m", min=0.0, max=10.0
     )
     blacklist_ttl_s: float = setting(
-        60.0, "how long an unreachable goal stays blacklisted, s", min=0.0, max=86400.0
+        30.0,
+        "how long a failed goal stays blacklisted after its latest failure, s",
+        min=0.0,
+        max=86400.0,
+    )
+    blacklist_max_failures: int = setting(
+        3, "failures after which a goal's place is given up for good", min=1, max=1000
     )
     return_to_start: bool = setting(False, "send robots back to their start when exploration ends")
     until_coverage: float = setting(

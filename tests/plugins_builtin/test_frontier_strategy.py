@@ -75,18 +75,25 @@ def test_more_robots_than_frontiers_leaves_the_rest_idle():
     assert set(decision.idle) == {"a", "b"}
 
 
-def test_blacklisted_and_unreachable_frontiers_end_exploration():
+def test_blacklisted_frontiers_wait_then_return_and_are_given_up_after_repeated_failures():
     occupancy = corridor(0, 140)
-    blacklist = GoalBlacklist(radius_m=0.6, ttl_s=30.0)
-    first = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)]))
-    goal = first.goals["a"]
+    blacklist = GoalBlacklist(radius_m=0.6, ttl_s=30.0, max_failures=3)
+    strategy = FrontierStrategy({})
+    goal = strategy.decide(view_of(occupancy, [idle("a", 1.0)])).goals["a"]
     blacklist.add(goal.x, goal.y, now_s=0.0)
-    decision = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)], 1.0, blacklist))
-    assert decision.complete and decision.goals == {}
+    waiting = strategy.decide(view_of(occupancy, [idle("a", 1.0)], 1.0, blacklist))
+    assert not waiting.complete and waiting.goals == {} and waiting.idle == ("a",)
     # after the entry expires the frontier is back
-    later = FrontierStrategy({}).decide(view_of(occupancy, [idle("a", 1.0)], 31.0, blacklist))
-    assert not later.complete
-    walled = occupancy.copy()
+    later = strategy.decide(view_of(occupancy, [idle("a", 1.0)], 31.0, blacklist))
+    assert later.goals["a"].distance_to(goal) < 0.6
+    blacklist.add(goal.x, goal.y, now_s=31.0)
+    blacklist.add(goal.x, goal.y, now_s=32.0)
+    given_up = strategy.decide(view_of(occupancy, [idle("a", 1.0)], 1000.0, blacklist))
+    assert given_up.complete
+
+
+def test_unreachable_frontiers_end_exploration():
+    walled = corridor(0, 140)
     walled[:, 100:104] = 100  # a wall between the robot and the frontier
     assert FrontierStrategy({}).decide(view_of(walled, [idle("a", 1.0)])).complete
 

@@ -154,14 +154,29 @@ class ObstacleLayer:
             marked_at_s[target] = self.marked_at_s[source]
         self.spec, self.cost, self.marked_at_s = spec, cost, marked_at_s
 
-    def expire(self, stamp_s: float) -> None:
-        """Drop marks older than ``mark_ttl_s`` at time ``stamp_s`` (no-op without a TTL)."""
+    def expire(self, stamp_s: float, window: tuple[slice, slice] | None = None) -> None:
+        """Drop marks older than ``mark_ttl_s`` at time ``stamp_s`` (no-op without a TTL).
+
+        ``window`` limits the work to those rows and columns (the cells a scan can reach).
+        """
         if self.mark_ttl_s is None:
             return
+        rows, cols = window if window is not None else (slice(None), slice(None))
+        marked_at_s = self.marked_at_s[rows, cols]
         with np.errstate(invalid="ignore"):
-            expired = stamp_s - self.marked_at_s > self.mark_ttl_s
-        self.cost[expired] = self.default_cost
-        self.marked_at_s[expired] = np.nan
+            expired = stamp_s - marked_at_s > self.mark_ttl_s
+        self.cost[rows, cols][expired] = self.default_cost
+        marked_at_s[expired] = np.nan
+
+    def _reach(self, pose: Pose2D) -> tuple[slice, slice]:
+        """Rows and columns within sensing reach of a pose."""
+        reach = max(self.obstacle_max_range_m, self.raytrace_max_range_m)
+        cells = int(np.ceil(reach / self.spec.resolution)) + 1
+        row, col = self.spec.world_to_cell(pose.x, pose.y)
+        return (
+            slice(max(0, int(row) - cells), max(0, int(row) + cells + 1)),
+            slice(max(0, int(col) - cells), max(0, int(col) + cells + 1)),
+        )
 
     def update(
         self,
@@ -172,7 +187,7 @@ class ObstacleLayer:
         range_max: float,
         stamp_s: float = 0.0,
     ) -> None:
-        """Expire old marks, then clear and mark with one laser scan.
+        """Expire old marks within reach, then clear and mark with one laser scan.
 
         Parameters
         ----------
@@ -192,7 +207,7 @@ class ObstacleLayer:
         ScanError
             If the scan arrays or limits are malformed.
         """
-        self.expire(stamp_s)
+        self.expire(stamp_s, self._reach(pose))
         rays = scan_rays(pose, ranges, angles, range_min, range_max)
         no_return_length = rays.range_max if self.clear_on_no_return else 0.0
         measured = np.where(rays.hit, rays.return_lengths_m, no_return_length)

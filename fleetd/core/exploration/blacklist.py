@@ -2,46 +2,78 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 
 @dataclass(slots=True)
+class _Entry:
+    x: float
+    y: float
+    expires_s: float
+    failures: int
+
+
+@dataclass(slots=True)
 class GoalBlacklist:
-    """Disks around failed goals, each expiring after ``ttl_s`` seconds of sim time.
+    """Disks around failed goals; each expires ``ttl_s`` after its last failure.
+
+    A place that failed ``max_failures`` times stays blacklisted for good, so exploration can
+    end when only such places are left.
 
     Attributes
     ----------
     radius_m : float
-        A goal within this distance of a blacklisted point is blacklisted too, m.
+        A goal within this distance of an entry is blacklisted too, m.
     ttl_s : float
-        Lifetime of an entry, s.
+        Lifetime of an entry after its latest failure, s.
+    max_failures : int
+        Failures after which an entry never expires.
     """
 
     radius_m: float = 0.5
-    ttl_s: float = 60.0
-    _points: list[tuple[float, float, float]] = field(default_factory=list)
+    ttl_s: float = 30.0
+    max_failures: int = 3
+    _entries: list[_Entry] = field(default_factory=list)
 
     def add(self, x: float, y: float, now_s: float) -> None:
-        """Blacklist the neighbourhood of a world point (m) from ``now_s`` on."""
-        self._points.append((x, y, now_s + self.ttl_s))
+        """Record a failed goal at a world point (m)."""
+        for entry in self._entries:
+            if math.hypot(entry.x - x, entry.y - y) <= self.radius_m:
+                entry.failures += 1
+                entry.expires_s = self._expiry(now_s, entry.failures)
+                return
+        self._entries.append(_Entry(x, y, self._expiry(now_s, 1), 1))
 
-    def expire(self, now_s: float) -> None:
-        """Drop the entries whose time is up."""
-        self._points = [point for point in self._points if point[2] > now_s]
+    def _expiry(self, now_s: float, failures: int) -> float:
+        return math.inf if failures >= self.max_failures else now_s + self.ttl_s
 
     def blocked(self, goals_xy: np.ndarray, now_s: float) -> np.ndarray:
         """Boolean (N,) mask of the goals (N, 2 world m) that fall in a live entry."""
-        self.expire(now_s)
+        return self._covered(goals_xy, now_s, permanent_only=False)
+
+    def abandoned(self, goals_xy: np.ndarray) -> np.ndarray:
+        """Boolean (N,) mask of the goals that fall in a permanent entry."""
+        return self._covered(goals_xy, 0.0, permanent_only=True)
+
+    def _covered(self, goals_xy: np.ndarray, now_s: float, *, permanent_only: bool) -> np.ndarray:
         goals_xy = np.asarray(goals_xy, dtype=np.float64).reshape(-1, 2)
-        if not self._points:
+        # expired entries are kept (inactive) so that a place's failures keep counting
+        entries = [
+            e
+            for e in self._entries
+            if math.isinf(e.expires_s) or (not permanent_only and e.expires_s > now_s)
+        ]
+        if not entries:
             return np.zeros(len(goals_xy), dtype=bool)
-        entries = np.array([(x, y) for x, y, _ in self._points])
+        centres = np.array([(entry.x, entry.y) for entry in entries])
         distance = np.hypot(
-            goals_xy[:, None, 0] - entries[None, :, 0], goals_xy[:, None, 1] - entries[None, :, 1]
+            goals_xy[:, None, 0] - centres[None, :, 0], goals_xy[:, None, 1] - centres[None, :, 1]
         )
         return (distance <= self.radius_m).any(axis=1)
 
     def __len__(self) -> int:
-        return len(self._points)
+        """Number of places that ever failed."""
+        return len(self._entries)

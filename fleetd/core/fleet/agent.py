@@ -5,17 +5,61 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from fleetd.core.geometry import Pose2D
 from fleetd.core.merging.maps import RobotMap
 
 if TYPE_CHECKING:
-    from fleetd.core.costmap.layered import LayeredCostmap
+    from fleetd.core.costmap.fleet_costmap import RobotCostmap
     from fleetd.core.costmap.values import Costmap
     from fleetd.core.localization.pose_source import PoseSource
     from fleetd.core.mapping.logodds_map import LogOddsMap
     from fleetd.core.navigation.navigator import Navigator
     from fleetd.core.sim.backend import RobotBackend
     from fleetd.core.sim.messages import LaserScan
+
+_IGNORED_RANGE = 0.0
+"""A range below every range_min: mapping and the obstacle layer skip the beam."""
+
+
+def mask_robot_returns(
+    scan: LaserScan, pose: Pose2D, others_xy: list[tuple[float, float]], radius_m: float
+) -> np.ndarray:
+    """Ranges with the beams that end on another robot's body dropped.
+
+    Robots know each other's positions, so their bodies are kept out of the maps (they would
+    leave ghosts behind) and are put into the costmaps from their poses instead.
+
+    Parameters
+    ----------
+    scan : LaserScan
+        The sweep.
+    pose : Pose2D
+        Where it was taken, in the frame of ``others_xy``.
+    others_xy : list of (float, float)
+        Centres of the other robots, m.
+    radius_m : float
+        Distance from a robot's centre within which a return counts as that robot, m.
+
+    Returns
+    -------
+    (N,) float64
+        A copy of ``scan.ranges`` with those beams set below ``range_min`` (ignored).
+    """
+    ranges = scan.ranges.copy()
+    if not others_xy:
+        return ranges
+    hit = np.isfinite(ranges)
+    angles = scan.angles[hit] + pose.theta
+    x = pose.x + ranges[hit] * np.cos(angles)
+    y = pose.y + ranges[hit] * np.sin(angles)
+    centres = np.asarray(others_xy, dtype=np.float64)
+    gap = np.hypot(x[:, None] - centres[None, :, 0], y[:, None] - centres[None, :, 1])
+    on_robot = (gap <= radius_m).any(axis=1)
+    hit_index = np.flatnonzero(hit)
+    ranges[hit_index[on_robot]] = _IGNORED_RANGE
+    return ranges
 
 
 @dataclass(slots=True)
@@ -34,10 +78,12 @@ class RobotAgent:
         Pose estimate in the robot's map frame.
     mapper : LogOddsMap
         The robot's own map.
-    costmap : LayeredCostmap
-        The robot's costmap in the shared frame (merged static map + its own obstacle layer).
+    costmap : RobotCostmap
+        Its local layers over the fleet's static costmap, in the shared frame.
     navigator : Navigator
         Its NavigateToPose executor.
+    body_radius_m : float
+        Returns this close to another robot's centre are that robot, m.
     """
 
     name: str
@@ -45,8 +91,9 @@ class RobotAgent:
     known_start: bool
     pose_source: PoseSource
     mapper: LogOddsMap
-    costmap: LayeredCostmap
+    costmap: RobotCostmap
     navigator: Navigator
+    body_radius_m: float = 0.16
     frame_in_shared: Pose2D | None = None
     map_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
     last_scan_stamp_s: float = -1.0
@@ -66,10 +113,20 @@ class RobotAgent:
             return None
         return self.frame_in_shared.compose(self.map_pose)
 
-    def sense(self, backend: RobotBackend) -> bool:
+    def sense(self, backend: RobotBackend, others_xy: list[tuple[float, float]]) -> bool:
         """Update the pose estimate; integrate a new scan into the map and obstacle layer.
 
-        Returns True when a new scan was integrated.
+        Parameters
+        ----------
+        backend : RobotBackend
+            The robots.
+        others_xy : list of (float, float)
+            Shared-frame positions of the other robots (their returns are not mapped).
+
+        Returns
+        -------
+        bool
+            True when a new scan was integrated.
         """
         scan = backend.latest_scan(self.name)
         fresh = scan is not None and scan.stamp_s > self.last_scan_stamp_s
@@ -80,24 +137,22 @@ class RobotAgent:
         self._last_true_pose = true_pose
         if not fresh or scan is None:
             return False
-        self._integrate(scan)
+        self._integrate(scan, others_xy)
         return True
 
-    def _integrate(self, scan: LaserScan) -> None:
+    def _integrate(self, scan: LaserScan, others_xy: list[tuple[float, float]]) -> None:
         self.last_scan_stamp_s = scan.stamp_s
+        shared = self.shared_pose
+        ranges = scan.ranges
+        if shared is not None:
+            ranges = mask_robot_returns(scan, shared, others_xy, self.body_radius_m)
         self.mapper.integrate_scan(
-            self.map_pose, scan.ranges, scan.angles, scan.range_min, scan.range_max
+            self.map_pose, ranges, scan.angles, scan.range_min, scan.range_max
         )
         self.scans_integrated += 1
-        shared = self.shared_pose
         if shared is not None:
             self.costmap.update_from_scan(
-                shared,
-                scan.ranges,
-                scan.angles,
-                scan.range_min,
-                scan.range_max,
-                stamp_s=scan.stamp_s,
+                shared, ranges, scan.angles, scan.range_min, scan.range_max, stamp_s=scan.stamp_s
             )
 
     def robot_map(self) -> RobotMap:
@@ -110,11 +165,15 @@ class RobotAgent:
             frame_in_world=self.start_in_world if self.known_start else None,
         )
 
-    def refresh_costmap(self) -> Costmap:
-        """Rebuild the costmap snapshot from the layers (the costmap update cycle)."""
-        self._costmap_snapshot = self.costmap.costmap()
+    def refresh_costmap(self, static: Costmap, others_xy: list[tuple[float, float]]) -> Costmap:
+        """Compose this robot's costmap from the static costmap, its marks and the others."""
+        pose = self.shared_pose
+        if pose is None:
+            self._costmap_snapshot = static
+        else:
+            self._costmap_snapshot = self.costmap.compose(static, (pose.x, pose.y), others_xy)
         return self._costmap_snapshot
 
-    def current_costmap(self) -> Costmap:
-        """The costmap snapshot this robot plans and drives on."""
-        return self._costmap_snapshot or self.refresh_costmap()
+    def current_costmap(self) -> Costmap | None:
+        """The costmap this robot plans and drives on (None before the first map)."""
+        return self._costmap_snapshot

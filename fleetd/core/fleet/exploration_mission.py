@@ -20,6 +20,7 @@ from fleetd.core.navigation.result import NavStatus
 
 if TYPE_CHECKING:
     from fleetd.core.allocation.protocol import Allocator
+    from fleetd.core.costmap.fleet_costmap import StaticCostmap
     from fleetd.core.exploration.protocol import ExplorationStrategy
     from fleetd.core.fleet.agent import RobotAgent
     from fleetd.core.geometry import Pose2D
@@ -51,8 +52,6 @@ class MissionSettings:
         Control cycles per sim second.
     map_update_period_s : float
         Merge maps and hand the merged map to the costmaps this often, s.
-    costmap_period_s : float
-        Rebuild each robot's costmap (static, obstacles, inflation) this often, s.
     decision_period_s : float
         Re-run the strategy this often even when no robot is idle, s.
     coverage_period_s : float
@@ -69,7 +68,6 @@ class MissionSettings:
 
     control_hz: float = 10.0
     map_update_period_s: float = 1.0
-    costmap_period_s: float = 0.5
     decision_period_s: float = 2.0
     coverage_period_s: float = 1.0
     until_coverage: float = 1.0
@@ -101,6 +99,8 @@ class ExplorationMission:
         One per robot, named as in the backend.
     strategy, merger, allocator
         The selected plugins.
+    static_costmap : StaticCostmap
+        The merged map as a costmap, shared by every robot.
     settings : MissionSettings
         Rates and stop conditions.
     reference : CoverageReference, optional
@@ -116,6 +116,7 @@ class ExplorationMission:
         strategy: ExplorationStrategy,
         merger: MapMerger,
         allocator: Allocator,
+        static_costmap: StaticCostmap,
         settings: MissionSettings | None = None,
         reference: CoverageReference | None = None,
         blacklist: GoalBlacklist | None = None,
@@ -125,6 +126,7 @@ class ExplorationMission:
         self.strategy = strategy
         self.merger = merger
         self.allocator = allocator
+        self.static_costmap = static_costmap
         self.settings = settings or MissionSettings()
         self.reference = reference
         self.blacklist = blacklist or GoalBlacklist()
@@ -136,7 +138,6 @@ class ExplorationMission:
         self.frontier_points = np.zeros((0, 2))
         self._dt = 1.0 / self.settings.control_hz
         self._last_map_update_s = -1e9
-        self._last_costmap_s = -1e9
         self._last_decision_s = -1e9
         self._last_coverage_s = -1e9
         self._returning: set[str] = set()
@@ -152,16 +153,20 @@ class ExplorationMission:
             return
         self.backend.step(self._dt)
         now = self.backend.time_s
+        others = self._others_xy()
         first_scan = False
+        rescanned = []
         for agent in self.agents:
-            fresh = agent.sense(self.backend)
-            first_scan |= fresh and agent.scans_integrated == 1
+            if agent.sense(self.backend, others[agent.name]):
+                rescanned.append(agent)
+                first_scan |= agent.scans_integrated == 1
         if first_scan or now - self._last_map_update_s >= self.settings.map_update_period_s:
             self._update_maps(now)
-        if now - self._last_costmap_s >= self.settings.costmap_period_s:
-            self._last_costmap_s = now
-            for agent in self.agents:
-                agent.refresh_costmap()
+            rescanned = self.agents
+        static = self.static_costmap.costmap
+        if static is not None:
+            for agent in rescanned:
+                agent.refresh_costmap(static, others[agent.name])
         self._collect_results(now)
         sensing = all(agent.scans_integrated > 0 for agent in self.agents)
         if self.phase is MissionPhase.EXPLORING and sensing and self.merged is not None:
@@ -183,15 +188,26 @@ class ExplorationMission:
 
     # -- stages ---------------------------------------------------------------------------------
 
+    def _others_xy(self) -> dict[str, list[tuple[float, float]]]:
+        """For each robot, the shared-frame positions of the other robots placed in the frame."""
+        placed = {
+            agent.name: (pose.x, pose.y)
+            for agent in self.agents
+            if (pose := agent.shared_pose) is not None
+        }
+        return {
+            agent.name: [xy for name, xy in placed.items() if name != agent.name]
+            for agent in self.agents
+        }
+
     def _update_maps(self, now: float) -> None:
         self._last_map_update_s = now
         self.merged = self.merger.merge([agent.robot_map() for agent in self.agents])
-        occupancy = self.merged.occupancy()
         for agent in self.agents:
             frame = self.merged.frames.get(agent.name)
             if frame is not None:
                 agent.frame_in_shared = frame
-            agent.costmap.update_from_map(occupancy, self.merged.spec)
+        self.static_costmap.update_from_map(self.merged.occupancy(), self.merged.spec)
         self.stats.map_updates += 1
 
     def _collect_results(self, now: float) -> None:
@@ -224,12 +240,13 @@ class ExplorationMission:
                 continue
             goal = self.goals[agent.name]
             snapshots.append(RobotSnapshot(agent.name, pose, goal, needs_goal=goal is None))
-        reference = self.agents[0].current_costmap()
+        costmap = self.static_costmap.costmap
+        assert costmap is not None
         view = ExplorationView(
             now_s=now,
             occupancy=self.merged.occupancy(),
             spec=self.merged.spec,
-            costmap=reference,
+            costmap=costmap,
             robots=tuple(snapshots),
             allocator=self.allocator,
             blacklist=self.blacklist,
@@ -272,10 +289,11 @@ class ExplorationMission:
     def _drive(self, now: float) -> None:
         for agent in self.agents:
             pose = agent.shared_pose
-            if pose is None or not agent.navigator.active:
+            costmap = agent.current_costmap()
+            if pose is None or costmap is None or not agent.navigator.active:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
                 continue
-            linear, angular = agent.navigator.update(now, pose, agent.current_costmap(), self._dt)
+            linear, angular = agent.navigator.update(now, pose, costmap, self._dt)
             self.backend.command_velocity(agent.name, linear, angular)
 
     def _sample_coverage(self, now: float) -> None:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from fleetd.core.geometry import Pose2D
 from fleetd.core.navigation.controller import FollowStatus, RegulatedPurePursuit
+from fleetd.core.navigation.goal_relax import nearest_passable
 from fleetd.core.navigation.result import FollowErrorCode, NavResult, NavStatus
 from fleetd.core.planning.result import PlanStatus
 
@@ -41,6 +42,9 @@ class NavigatorSettings:
         Time budget handed to the planner.
     backup_speed_mps, backup_duration_s : float
         The back-up recovery when the robot's own cell is an obstacle on the map.
+    goal_relax_radius_m : float
+        When the goal cell is not passable, plan to the nearest passable cell within this
+        radius instead (0 keeps goals strict, as NavigateToPose does; exploration relaxes them).
     """
 
     replan_period_s: float = 2.0
@@ -51,6 +55,7 @@ class NavigatorSettings:
     planner_timeout_s: float = 1.0
     backup_speed_mps: float = -0.08
     backup_duration_s: float = 1.5
+    goal_relax_radius_m: float = 0.0
 
 
 class Navigator:
@@ -159,9 +164,10 @@ class Navigator:
         """Plan from the current pose; False when the cycle must not drive."""
         assert self.goal is not None
         self._last_plan_s = now_s
-        result = self.planner.plan(
-            costmap, pose, self.goal, timeout_s=self.settings.planner_timeout_s
-        )
+        goal = self.goal
+        if self.settings.goal_relax_radius_m > 0.0:
+            goal = nearest_passable(costmap, goal, self.settings.goal_relax_radius_m) or goal
+        result = self.planner.plan(costmap, pose, goal, timeout_s=self.settings.planner_timeout_s)
         self.last_plan = result
         if result.ok:
             self.controller.set_path(result.path_xy)

@@ -42,7 +42,7 @@ def distances_to_goals(
     goals_rc: np.ndarray,
     *,
     factor: int = 2,
-    planning_cost: np.ndarray | None = None,
+    coarse_cost: np.ndarray | None = None,
 ) -> np.ndarray:
     """Geodesic distance (m) from one point to many goal cells over passable space.
 
@@ -56,8 +56,9 @@ def distances_to_goals(
         Goal cells of ``costmap``.
     factor : int
         Coarsening factor (1 = exact at the costmap's resolution).
-    planning_cost : (H, W) uint8, optional
-        ``costmap.planning_cost()`` if the caller already has it.
+    coarse_cost : (ceil(H / factor), ceil(W / factor)) uint8, optional
+        ``max_pool(costmap.planning_cost(), factor)`` if the caller already has it (one per
+        map, shared by every robot's query).
 
     Returns
     -------
@@ -72,8 +73,7 @@ def distances_to_goals(
     row, col = spec.world_to_cell(source_xy[0], source_xy[1])
     if len(goals_rc) == 0 or not spec.contains(row, col):
         return distances
-    cost = costmap.planning_cost() if planning_cost is None else planning_cost
-    coarse = max_pool(cost, factor)
+    coarse = max_pool(costmap.planning_cost(), factor) if coarse_cost is None else coarse_cost
     step = spec.resolution * factor
     field = dijkstra_field(coarse, np.array([[row // factor, col // factor]]), step, 0.0)
     padded = np.pad(field, 1, constant_values=np.inf)

@@ -1,0 +1,188 @@
+"""Costmaps for a fleet: one inflated static layer shared by all robots, local layers per robot.
+
+Inflating the merged map is the expensive part of a costmap update, and it is the same for every
+robot, so :class:`StaticCostmap` does it once per map update. Each :class:`RobotCostmap` then adds
+what only that robot knows -- its LiDAR obstacle marks and the other robots around it -- inflated in
+a window around the robot, as Nav2's local costmap does.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fleetd.core.costmap.values import (
+    INSCRIBED_INFLATED_OBSTACLE,
+    LETHAL_OBSTACLE,
+    NO_INFORMATION,
+    Costmap,
+)
+
+if TYPE_CHECKING:
+    from fleetd.core.costmap.inflation_layer import InflationLayer
+    from fleetd.core.costmap.obstacle_layer import ObstacleLayer
+    from fleetd.core.costmap.static_layer import StaticLayer
+    from fleetd.core.geometry import Pose2D
+    from fleetd.core.grid import GridSpec
+
+
+class StaticCostmap:
+    """The merged map as a costmap: static layer, then inflation.
+
+    Parameters
+    ----------
+    static_layer : StaticLayer
+        Map values to costs.
+    inflation_layer : InflationLayer
+        Nav2 inflation.
+    unknown_traversable : bool
+        Whether planners may cross unknown space.
+    unknown_cost : int
+        Planner cost of an unknown cell when traversable.
+    """
+
+    def __init__(
+        self,
+        static_layer: StaticLayer,
+        inflation_layer: InflationLayer,
+        *,
+        unknown_traversable: bool = True,
+        unknown_cost: int = 30,
+    ) -> None:
+        self.static_layer = static_layer
+        self.inflation_layer = inflation_layer
+        self.unknown_traversable = unknown_traversable
+        self.unknown_cost = unknown_cost
+        self.costmap: Costmap | None = None
+
+    def update_from_map(self, occupancy: np.ndarray, spec: GridSpec) -> Costmap:
+        """Rebuild from a new map; ``occupancy`` is (H, W) int8 OccupancyGrid values."""
+        self.static_layer.set_map(occupancy, spec)
+        assert self.static_layer.cost is not None
+        cost = self.inflation_layer.inflate(self.static_layer.cost, spec.resolution)
+        cost.flags.writeable = False
+        self.costmap = Costmap(cost, spec, self.unknown_traversable, self.unknown_cost)
+        return self.costmap
+
+
+class RobotCostmap:
+    """One robot's costmap: the shared static costmap plus its local obstacles.
+
+    Parameters
+    ----------
+    obstacle_layer : ObstacleLayer
+        The robot's LiDAR marks (re-aligned to the static map's geometry on every update).
+    inflation_layer : InflationLayer
+        Inflation of the local marks (the same parameters as the static map's).
+    robot_radius_m : float
+        Footprint radius of the other robots, m.
+    window_m : float
+        Half-size of the local window around the robot, m.
+    """
+
+    def __init__(
+        self,
+        obstacle_layer: ObstacleLayer,
+        inflation_layer: InflationLayer,
+        *,
+        robot_radius_m: float = 0.105,
+        window_m: float = 3.2,
+    ) -> None:
+        self.obstacle_layer = obstacle_layer
+        self.inflation_layer = inflation_layer
+        self.robot_radius_m = robot_radius_m
+        self.window_m = window_m
+
+    def update_from_scan(
+        self,
+        pose: Pose2D,
+        ranges: np.ndarray,
+        angles: np.ndarray,
+        range_min: float,
+        range_max: float,
+        stamp_s: float = 0.0,
+    ) -> None:
+        """Mark and clear the robot's obstacle layer with one scan (shared-frame pose)."""
+        self.obstacle_layer.update(pose, ranges, angles, range_min, range_max, stamp_s)
+
+    def clear_obstacles(self) -> None:
+        """Forget every LiDAR mark (Nav2's clear-costmap recovery)."""
+        self.obstacle_layer.clear()
+
+    def compose(
+        self, static: Costmap, robot_xy: tuple[float, float], others_xy: list[tuple[float, float]]
+    ) -> Costmap:
+        """The robot's costmap now: ``static`` with local marks and other robots inflated in.
+
+        Parameters
+        ----------
+        static : Costmap
+            The shared static costmap.
+        robot_xy : (float, float)
+            This robot's position in the shared frame, m.
+        others_xy : list of (float, float)
+            Positions of the other robots in the shared frame, m.
+        """
+        spec = static.spec
+        self.obstacle_layer.resize_to(spec)
+        rows, cols = _window(spec, robot_xy, self.window_m)
+        if rows.stop <= rows.start or cols.stop <= cols.start:
+            return static
+        seeds = self.obstacle_layer.cost[rows, cols] == LETHAL_OBSTACLE
+        self._mark_robots(seeds, spec, rows, cols, others_xy)
+        if not seeds.any():
+            return static
+        local = np.where(seeds, LETHAL_OBSTACLE, 0).astype(np.uint8)
+        inflated = self.inflation_layer.inflated_cost(local, spec.resolution)
+        cost = static.cost.copy()
+        window = cost[rows, cols]
+        unknown = window == NO_INFORMATION
+        merged = np.maximum(window, inflated)
+        # Nav2's rule: an unknown cell takes an inflated cost only when it is inscribed or lethal
+        np.copyto(merged, inflated, where=unknown & (inflated >= INSCRIBED_INFLATED_OBSTACLE))
+        cost[rows, cols] = merged
+        cost.flags.writeable = False
+        return Costmap(cost, spec, static.unknown_traversable, static.unknown_cost)
+
+    def _mark_robots(
+        self,
+        seeds: np.ndarray,
+        spec: GridSpec,
+        rows: slice,
+        cols: slice,
+        others_xy: list[tuple[float, float]],
+    ) -> None:
+        """Set the footprint cells of the other robots inside the window."""
+        if not others_xy:
+            return
+        reach = int(np.ceil(self.robot_radius_m / spec.resolution)) + 1
+        for other_x, other_y in others_xy:
+            other_row, other_col = spec.world_to_cell(other_x, other_y)
+            local_rows = slice(
+                max(rows.start, int(other_row) - reach), min(rows.stop, int(other_row) + reach + 1)
+            )
+            local_cols = slice(
+                max(cols.start, int(other_col) - reach), min(cols.stop, int(other_col) + reach + 1)
+            )
+            if local_rows.stop <= local_rows.start or local_cols.stop <= local_cols.start:
+                continue
+            cell_rows, cell_cols = np.ogrid[local_rows, local_cols]
+            x, y = spec.cell_to_world(cell_rows, cell_cols)
+            body = np.hypot(x - other_x, y - other_y) <= self.robot_radius_m
+            seeds[
+                local_rows.start - rows.start : local_rows.stop - rows.start,
+                local_cols.start - cols.start : local_cols.stop - cols.start,
+            ] |= body
+
+
+def _window(spec: GridSpec, centre_xy: tuple[float, float], half_m: float) -> tuple[slice, slice]:
+    """Rows and columns of the square of half-size ``half_m`` around a point, clipped."""
+    half = math.ceil(half_m / spec.resolution)
+    row, col = spec.world_to_cell(centre_xy[0], centre_xy[1])
+    row, col = int(row), int(col)
+    return (
+        slice(max(0, row - half), min(spec.height, row + half + 1)),
+        slice(max(0, col - half), min(spec.width, col + half + 1)),
+    )
