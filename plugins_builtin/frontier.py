@@ -153,6 +153,8 @@ class FrontierStrategy:
         """(R, F) information gain, m of frontier, discounted near other robots' goals."""
         base = np.array([f.size_cells for f in frontiers], dtype=np.float64) * view.spec.resolution
         gains = np.tile(base, (len(view.robots), 1))
+        if not getattr(view.allocator, "exclusive", True):
+            return gains  # an uncoordinated baseline knows nothing of the other robots' goals
         for index, robot in enumerate(view.robots):
             if robot.goal is None:
                 continue

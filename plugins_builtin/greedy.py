@@ -16,6 +16,7 @@ class GreedyAllocator:
     """Cheapest-pair-first assignment; O(R*T log(R*T))."""
 
     name = "greedy"
+    exclusive = True
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
         if options:

@@ -24,6 +24,7 @@ class HungarianAllocator:
     """Optimal assignment (Kuhn-Munkres) of robots to targets."""
 
     name = "hungarian"
+    exclusive = True
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
         options = dict(options or {})

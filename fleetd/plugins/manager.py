@@ -50,6 +50,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "plugins_builtin.logodds_merger",
     "plugins_builtin.hungarian",
     "plugins_builtin.greedy",
+    "plugins_builtin.nearest",
 )
 """Modules of the built-in plugins, imported by name (a missing one is skipped)."""
 

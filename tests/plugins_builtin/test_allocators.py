@@ -10,8 +10,9 @@ import pytest
 from fleetd.core.allocation.matrix import total_cost
 from plugins_builtin.greedy import GreedyAllocator
 from plugins_builtin.hungarian import HungarianAllocator
+from plugins_builtin.nearest import NearestAllocator
 
-ALLOCATORS = [HungarianAllocator, GreedyAllocator]
+ALLOCATORS = [HungarianAllocator, GreedyAllocator, NearestAllocator]
 
 
 def brute_force_optimum(cost: np.ndarray) -> float:
@@ -38,10 +39,12 @@ def test_contract_one_target_per_robot_and_never_an_unreachable_pair(allocator_t
         assignments = allocator.assign(cost)
         robots = [a.robot for a in assignments]
         targets = [a.target for a in assignments]
-        assert len(set(robots)) == len(robots) and len(set(targets)) == len(targets)
+        assert len(set(robots)) == len(robots)
         assert all(np.isfinite(cost[a.robot, a.target]) for a in assignments)
         assert all(a.cost == cost[a.robot, a.target] for a in assignments)
-        assert len(assignments) <= min(shape)
+        if allocator.exclusive:
+            assert len(set(targets)) == len(targets)
+            assert len(assignments) <= min(shape)
 
 
 @pytest.mark.parametrize("allocator_type", ALLOCATORS)
@@ -100,3 +103,9 @@ def test_unknown_options_are_rejected_by_name():
         HungarianAllocator({"bogus": 1})
     with pytest.raises(ValueError, match="'bogus'"):
         GreedyAllocator({"bogus": 1})
+
+
+def test_nearest_sends_every_robot_to_its_own_cheapest_target_even_when_shared():
+    cost = np.array([[1.0, 5.0], [2.0, 3.0], [np.inf, np.inf]])
+    pairs = [(a.robot, a.target) for a in NearestAllocator({}).assign(cost)]
+    assert pairs == [(0, 0), (1, 0)]

@@ -32,11 +32,13 @@ class Allocator(Protocol):
     """Assigns robots (rows) to targets (columns) of a cost matrix.
 
     ``cost`` is (R, T) float64 with ``inf`` where a robot cannot reach a target. Every allocator
-    returns at most one target per robot and one robot per target, and never assigns an
-    infinite pair.
+    returns at most one target per robot and never assigns an infinite pair; an ``exclusive``
+    allocator also gives each target to at most one robot (all but the uncoordinated
+    ``nearest`` baseline).
     """
 
     name: str
+    exclusive: bool
 
     def assign(self, cost: np.ndarray) -> list[Assignment]:
         """Return the assignments for a cost matrix."""

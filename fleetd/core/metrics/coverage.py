@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from fleetd.core.geometry import Pose2D
     from fleetd.core.grid import GridSpec
 
 
@@ -29,17 +30,23 @@ class CoverageReference:
             raise ValueError("the coverage reference holds no reachable free cell")
         self._x, self._y = spec.cell_to_world(rows, cols)
 
-    def coverage(self, observed: np.ndarray, spec: GridSpec) -> float:
+    def coverage(self, observed: np.ndarray, spec: GridSpec, frame: Pose2D | None = None) -> float:
         """Fraction of reference cells that a map has observed.
 
         Parameters
         ----------
         observed : (h, w) bool
-            Known cells of a map in the shared frame.
+            Known cells of a map.
         spec : GridSpec
             Geometry of ``observed``.
+        frame : Pose2D, optional
+            Pose of the map's frame in the world frame (a robot's own map); identity if omitted.
         """
-        rows, cols = spec.world_to_cell(self._x, self._y)
+        x, y = self._x, self._y
+        if frame is not None:
+            local = frame.inverse().transform_points(np.column_stack((x, y)))
+            x, y = local[:, 0], local[:, 1]
+        rows, cols = spec.world_to_cell(x, y)
         inside = spec.contains(rows, cols)
         known = np.zeros(self.cell_count, dtype=bool)
         known[inside] = observed[rows[inside], cols[inside]]

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from fleetd.core.fleet.exploration_mission import MissionPhase
 
 if TYPE_CHECKING:
@@ -27,6 +29,12 @@ class ExplorationSummary:
         Distance driven per robot, m (ground truth).
     collisions : int
         Contact events between a robot and a wall or another robot.
+    robot_coverage : list of float
+        Coverage of each robot's own map (ground-truth start poses).
+    coverage_std : float
+        Standard deviation of ``robot_coverage`` (how evenly the work was shared).
+    overlap_rate : float
+        ``sum(robot_coverage) - 1``: how much was mapped more than once (Explore-Bench).
     complete : bool
         True when exploration ended because no reachable frontier was left (or the coverage
         target was met), False when it ran out of time.
@@ -40,6 +48,9 @@ class ExplorationSummary:
     real_time_factor: float
     path_length_m: list[float]
     collisions: int
+    robot_coverage: list[float]
+    coverage_std: float
+    overlap_rate: float
     complete: bool
     phase: str
     robots: int
@@ -53,6 +64,14 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
     """Build the summary of a finished (or interrupted) mission."""
     sim_time = mission.backend.time_s
     stats = mission.stats
+    robot_coverage = []
+    if mission.reference is not None:
+        robot_coverage = [
+            mission.reference.coverage(
+                agent.mapper.observed, agent.mapper.spec, agent.start_in_world
+            )
+            for agent in mission.agents
+        ]
     return ExplorationSummary(
         coverage=round(mission.coverage.latest, 6),
         t90_s=mission.coverage.time_to(0.90),
@@ -62,6 +81,9 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
         real_time_factor=round(sim_time / wall_time_s, 3) if wall_time_s > 0 else 0.0,
         path_length_m=[round(agent.path_length_m, 3) for agent in mission.agents],
         collisions=mission.backend.collision_count(),
+        robot_coverage=[round(value, 6) for value in robot_coverage],
+        coverage_std=round(float(np.std(robot_coverage)), 6) if robot_coverage else 0.0,
+        overlap_rate=round(sum(robot_coverage) - 1.0, 6) if robot_coverage else 0.0,
         complete=mission.phase is MissionPhase.COMPLETE,
         phase=mission.phase.value,
         robots=len(mission.agents),

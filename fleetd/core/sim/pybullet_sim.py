@@ -19,6 +19,7 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.sim.diffdrive import DiffDriveGeometry, integrate_wheel_odometry
 from fleetd.core.sim.lidar import LidarSpec, ranges_from_fractions, ray_segments
 from fleetd.core.sim.messages import LaserScan, Odometry
+from fleetd.core.sim.wall_mesh import box_mesh
 from fleetd.core.world.boxes import wall_boxes
 
 if TYPE_CHECKING:
@@ -107,22 +108,18 @@ class PyBulletSim:
         boxes = min(
             wall_boxes(solid, surface_only=True), wall_boxes(solid, surface_only=False), key=len
         )
-        spec = world.spec
-        for row0, col0, row1, col1 in boxes:
-            half = [
-                0.5 * (col1 - col0) * spec.resolution,
-                0.5 * (row1 - row0) * spec.resolution,
-                0.5 * WALL_HEIGHT_M,
-            ]
-            centre = [
-                spec.origin_x + 0.5 * (col0 + col1) * spec.resolution,
-                spec.origin_y + 0.5 * (row0 + row1) * spec.resolution,
-                0.5 * WALL_HEIGHT_M,
-            ]
-            shape = pybullet.createCollisionShape(
-                pybullet.GEOM_BOX, halfExtents=half, physicsClientId=self._client
-            )
-            pybullet.createMultiBody(0, shape, basePosition=centre, physicsClientId=self._client)
+        if len(boxes) == 0:
+            return 0
+        # One static triangle mesh for all the walls: Bullet ray-casts a BVH of triangles about
+        # twice as fast as the same walls as separate boxes, and the LiDAR is the hot path.
+        vertices, indices = box_mesh(boxes, world.spec, WALL_HEIGHT_M)
+        shape = pybullet.createCollisionShape(
+            pybullet.GEOM_MESH,
+            vertices=vertices.tolist(),
+            indices=indices.tolist(),
+            physicsClientId=self._client,
+        )
+        pybullet.createMultiBody(0, shape, physicsClientId=self._client)
         logger.debug("built %d wall boxes from %d solid cells", len(boxes), int(solid.sum()))
         return len(boxes)
 

@@ -10,6 +10,7 @@ from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
 from fleetd.core.exploration.occupancy import known_free, known_occupied
 from fleetd.core.fleet.exploration_mission import MissionPhase
+from fleetd.core.metrics.summary import summarize
 from fleetd.plugins.manager import PluginManager
 
 pytestmark = pytest.mark.slow
@@ -61,5 +62,34 @@ def test_one_robot_explores_a_small_office_completely(plugins):
         occupied_ok = (known_occupied(mapped) & (truth == 100)).sum()
         classified = (known_free(mapped) | known_occupied(mapped)).sum()
         assert (free_ok + occupied_ok) / classified >= 0.97
+    finally:
+        setup.close()
+
+
+def test_three_robots_share_the_work_without_colliding(plugins):
+    config = FleetConfig().with_overrides(
+        {
+            "world.name": "office",
+            "world.size_m": 12.0,
+            "world.seed": 5,
+            "robots.count": 3,
+            "robots.start_mode": "close",
+            "run.max_sim_time_s": 900,
+        }
+    )
+    setup = build_exploration(config, plugins)
+    mission = setup.mission
+    try:
+        mission.run()
+        assert mission.phase is MissionPhase.COMPLETE
+        assert mission.coverage.latest >= 0.99
+        assert setup.sim.collision_count() == 0
+        summary = summarize(mission, wall_time_s=1.0)
+        # every robot explored a real share of the office, and the fused map is the union
+        assert min(summary.robot_coverage) > 0.15
+        assert max(summary.robot_coverage) < 0.95, summary.robot_coverage  # nobody did it alone
+        assert summary.overlap_rate < 1.5
+        assert all(length > 3.0 for length in summary.path_length_m)
+        assert set(mission.merged.frames) == {"bot0", "bot1", "bot2"}
     finally:
         setup.close()
