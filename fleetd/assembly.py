@@ -174,14 +174,14 @@ def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
 
 
 def build_agent(
-    config: FleetConfig, plugins: PluginManager, name: str, start: Pose2D
+    config: FleetConfig, plugins: PluginManager, name: str, start: Pose2D, *, known_start: bool
 ) -> RobotAgent:
     """One robot's onboard stack."""
     mapping = config.mapping
     return RobotAgent(
         name=name,
         start_in_world=start,
-        known_start=True,
+        known_start=known_start,
         pose_source=make_pose_source(mapping.pose_source, start),
         mapper=LogOddsMap(
             mapping.resolution,
@@ -203,11 +203,15 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
     # Compile (or load from cache) the grid-search kernels now, not inside the first plan.
     logger.debug("grid-search kernels ready in %.2f s", warm_up())
     sim = PyBulletSim(world, sim_settings(config))
+    merger_name = config.merging.merger
+    merger = plugins.mergers.create(merger_name, config.plugin_options(merger_name))
+    # a merger that estimates the frames gets no start poses; the first robot anchors the frame
+    known_starts = bool(getattr(merger, "uses_start_poses", True))
     agents = []
     for index, start in enumerate(starts):
         name = f"bot{index}"
         sim.add_robot(name, start)
-        agents.append(build_agent(config, plugins, name, start))
+        agents.append(build_agent(config, plugins, name, start, known_start=known_starts))
     reference = CoverageReference(
         reachable_free_mask(
             world.free_mask(),
@@ -220,7 +224,6 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
     )
     exploration = config.exploration
     strategy_name = config.exploration.strategy
-    merger_name = config.merging.merger
     allocator_name = config.allocation.allocator
     mission = ExplorationMission(
         backend=sim,
@@ -228,7 +231,7 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
         strategy=plugins.exploration_strategies.create(
             strategy_name, config.plugin_options(strategy_name)
         ),
-        merger=plugins.mergers.create(merger_name, config.plugin_options(merger_name)),
+        merger=merger,
         allocator=plugins.allocators.create(allocator_name, config.plugin_options(allocator_name)),
         static_costmap=build_static_costmap(config),
         settings=MissionSettings(
@@ -239,6 +242,7 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
             sensor_range_m=config.sim.lidar_range_max,
         ),
         reference=reference,
+        shared_frame_in_world=None if known_starts else starts[0],
         blacklist=GoalBlacklist(
             exploration.blacklist_radius_m,
             exploration.blacklist_ttl_s,

@@ -16,6 +16,8 @@ class LogOddsMerger:
     """Fuses robot maps whose frames are known (from their start poses)."""
 
     name = "logodds"
+    uses_start_poses = True
+    """The robots' start poses place their maps (known start poses)."""
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
         options = dict(options or {})

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fleetd.core.costmap.static_layer import StaticLayer
 from fleetd.core.costmap.values import (
     INSCRIBED_INFLATED_OBSTACLE,
     LETHAL_OBSTACLE,
@@ -23,7 +24,6 @@ from fleetd.core.costmap.values import (
 if TYPE_CHECKING:
     from fleetd.core.costmap.inflation_layer import InflationLayer
     from fleetd.core.costmap.obstacle_layer import ObstacleLayer
-    from fleetd.core.costmap.static_layer import StaticLayer
     from fleetd.core.geometry import Pose2D
     from fleetd.core.grid import GridSpec
 
@@ -56,6 +56,21 @@ class StaticCostmap:
         self.unknown_traversable = unknown_traversable
         self.unknown_cost = unknown_cost
         self.costmap: Costmap | None = None
+
+    def fresh(self) -> StaticCostmap:
+        """An empty static costmap with the same settings (for another map)."""
+        layer = self.static_layer
+        return StaticCostmap(
+            StaticLayer(
+                layer.lethal_threshold,
+                track_unknown_space=layer.track_unknown_space,
+                trinary=layer.trinary,
+                unknown_value=layer.unknown_value,
+            ),
+            self.inflation_layer,
+            unknown_traversable=self.unknown_traversable,
+            unknown_cost=self.unknown_cost,
+        )
 
     def update_from_map(self, occupancy: np.ndarray, spec: GridSpec) -> Costmap:
         """Rebuild from a new map; ``occupancy`` is (H, W) int8 OccupancyGrid values."""

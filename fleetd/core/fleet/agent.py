@@ -13,6 +13,7 @@ from fleetd.core.merging.maps import RobotMap
 if TYPE_CHECKING:
     from fleetd.core.costmap.fleet_costmap import RobotCostmap
     from fleetd.core.costmap.values import Costmap
+    from fleetd.core.fleet.solo import SoloExploration
     from fleetd.core.localization.pose_source import PoseSource
     from fleetd.core.mapping.logodds_map import LogOddsMap
     from fleetd.core.navigation.navigator import Navigator
@@ -79,7 +80,7 @@ class RobotAgent:
     mapper : LogOddsMap
         The robot's own map.
     costmap : RobotCostmap
-        Its local layers over the fleet's static costmap, in the shared frame.
+        Its local layers over a static costmap, in its working frame (shared once merged).
     navigator : Navigator
         Its NavigateToPose executor.
     body_radius_m : float
@@ -101,6 +102,7 @@ class RobotAgent:
     path_length_m: float = 0.0
     _last_true_pose: Pose2D | None = None
     _costmap_snapshot: Costmap | None = None
+    solo: SoloExploration | None = None
 
     def __post_init__(self) -> None:
         if self.known_start and self.frame_in_shared is None:
@@ -112,6 +114,34 @@ class RobotAgent:
         if self.frame_in_shared is None:
             return None
         return self.frame_in_shared.compose(self.map_pose)
+
+    @property
+    def merged(self) -> bool:
+        """True once the robot's map frame is placed in the shared frame."""
+        return self.frame_in_shared is not None
+
+    @property
+    def working_pose(self) -> Pose2D:
+        """Pose in the frame the robot navigates in: shared once merged, its own map before."""
+        shared = self.shared_pose
+        return self.map_pose if shared is None else shared
+
+    @property
+    def start_in_working_frame(self) -> Pose2D:
+        """The robot's start pose in the frame it navigates in."""
+        return self.frame_in_shared or Pose2D(0.0, 0.0, 0.0)
+
+    def adopt_shared_frame(self, frame: Pose2D, now_s: float) -> None:
+        """Switch from the robot's own map to the shared frame (its map was merged).
+
+        Its goal and obstacle marks were in the old frame: the goal is canceled and the marks
+        are dropped.
+        """
+        self.frame_in_shared = frame
+        self.navigator.cancel(now_s, "map merged: goal was in the robot's own frame")
+        self.costmap.clear_obstacles()
+        self._costmap_snapshot = None
+        self.solo = None
 
     def sense(self, backend: RobotBackend, others_xy: list[tuple[float, float]]) -> bool:
         """Update the pose estimate; integrate a new scan into the map and obstacle layer.
@@ -142,18 +172,17 @@ class RobotAgent:
 
     def _integrate(self, scan: LaserScan, others_xy: list[tuple[float, float]]) -> None:
         self.last_scan_stamp_s = scan.stamp_s
-        shared = self.shared_pose
+        pose = self.working_pose
         ranges = scan.ranges
-        if shared is not None:
-            ranges = mask_robot_returns(scan, shared, others_xy, self.body_radius_m)
+        if self.merged:
+            ranges = mask_robot_returns(scan, pose, others_xy, self.body_radius_m)
         self.mapper.integrate_scan(
             self.map_pose, ranges, scan.angles, scan.range_min, scan.range_max
         )
         self.scans_integrated += 1
-        if shared is not None:
-            self.costmap.update_from_scan(
-                shared, ranges, scan.angles, scan.range_min, scan.range_max, stamp_s=scan.stamp_s
-            )
+        self.costmap.update_from_scan(
+            pose, ranges, scan.angles, scan.range_min, scan.range_max, stamp_s=scan.stamp_s
+        )
 
     def robot_map(self) -> RobotMap:
         """The robot's map as mergers receive it."""
@@ -166,12 +195,11 @@ class RobotAgent:
         )
 
     def refresh_costmap(self, static: Costmap, others_xy: list[tuple[float, float]]) -> Costmap:
-        """Compose this robot's costmap from the static costmap, its marks and the others."""
-        pose = self.shared_pose
-        if pose is None:
-            self._costmap_snapshot = static
-        else:
-            self._costmap_snapshot = self.costmap.compose(static, (pose.x, pose.y), others_xy)
+        """Compose the robot's costmap: a static costmap of its working frame, its own marks,
+        and the other robots (shared-frame positions; ignored until the robot is merged)."""
+        pose = self.working_pose
+        others = others_xy if self.merged else []
+        self._costmap_snapshot = self.costmap.compose(static, (pose.x, pose.y), others)
         return self._costmap_snapshot
 
     def current_costmap(self) -> Costmap | None:

@@ -14,13 +14,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.exploration.blacklist import GoalBlacklist
-from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
+from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
+from fleetd.core.fleet.solo import SoloExploration
 from fleetd.core.metrics.coverage import CoverageLog
 from fleetd.core.navigation.result import NavStatus
 
 if TYPE_CHECKING:
     from fleetd.core.allocation.protocol import Allocator
     from fleetd.core.costmap.fleet_costmap import StaticCostmap
+    from fleetd.core.costmap.values import Costmap
     from fleetd.core.exploration.protocol import ExplorationStrategy
     from fleetd.core.fleet.agent import RobotAgent
     from fleetd.core.geometry import Pose2D
@@ -106,7 +108,14 @@ class ExplorationMission:
     reference : CoverageReference, optional
         Ground truth for the coverage metric (simulation only).
     blacklist : GoalBlacklist, optional
-        Failed-goal memory.
+        Failed-goal memory (shared frame).
+    shared_frame_in_world : Pose2D, optional
+        Pose of the shared frame in the ground truth's frame, for the coverage metric only:
+        the identity with known start poses, the first robot's true start when a merger
+        estimates the frames.
+
+    Robots whose map is not merged yet explore their own map alone (:class:`SoloExploration`);
+    when the merger places a map, its robot joins the coordinated exploration.
     """
 
     def __init__(
@@ -120,6 +129,7 @@ class ExplorationMission:
         settings: MissionSettings | None = None,
         reference: CoverageReference | None = None,
         blacklist: GoalBlacklist | None = None,
+        shared_frame_in_world: Pose2D | None = None,
     ) -> None:
         self.backend = backend
         self.agents = agents
@@ -130,6 +140,7 @@ class ExplorationMission:
         self.settings = settings or MissionSettings()
         self.reference = reference
         self.blacklist = blacklist or GoalBlacklist()
+        self.shared_frame_in_world = shared_frame_in_world
         self.phase = MissionPhase.EXPLORING
         self.coverage = CoverageLog()
         self.stats = MissionStats()
@@ -140,7 +151,14 @@ class ExplorationMission:
         self._last_map_update_s = -1e9
         self._last_decision_s = -1e9
         self._last_coverage_s = -1e9
+        self._shared_complete = False
         self._returning: set[str] = set()
+        for agent in agents:
+            if not agent.merged:
+                agent.solo = SoloExploration(
+                    static_costmap.fresh(),
+                    GoalBlacklist(self.blacklist.radius_m, self.blacklist.ttl_s),
+                )
 
     @property
     def done(self) -> bool:
@@ -163,19 +181,14 @@ class ExplorationMission:
         if first_scan or now - self._last_map_update_s >= self.settings.map_update_period_s:
             self._update_maps(now)
             rescanned = self.agents
-        static = self.static_costmap.costmap
-        if static is not None:
-            for agent in rescanned:
+        for agent in rescanned:
+            static = self._static_for(agent)
+            if static is not None:
                 agent.refresh_costmap(static, others[agent.name])
         self._collect_results(now)
         sensing = all(agent.scans_integrated > 0 for agent in self.agents)
         if self.phase is MissionPhase.EXPLORING and sensing and self.merged is not None:
-            idle = any(self.goals[a.name] is None for a in self.agents)
-            since = now - self._last_decision_s
-            if (
-                idle and since >= _IDLE_DECISION_INTERVAL_S
-            ) or since >= self.settings.decision_period_s:
-                self._decide(now)
+            self._decide_when_due(now)
         self._drive(now)
         if now - self._last_coverage_s >= self.settings.coverage_period_s:
             self._sample_coverage(now)
@@ -188,8 +201,14 @@ class ExplorationMission:
 
     # -- stages ---------------------------------------------------------------------------------
 
+    def _static_for(self, agent: RobotAgent) -> Costmap | None:
+        """The static costmap of the frame the robot works in."""
+        if agent.solo is not None:
+            return agent.solo.static.costmap
+        return self.static_costmap.costmap
+
     def _others_xy(self) -> dict[str, list[tuple[float, float]]]:
-        """For each robot, the shared-frame positions of the other robots placed in the frame."""
+        """For each robot, the shared-frame positions of the other merged robots."""
         placed = {
             agent.name: (pose.x, pose.y)
             for agent in self.agents
@@ -205,73 +224,119 @@ class ExplorationMission:
         self.merged = self.merger.merge([agent.robot_map() for agent in self.agents])
         for agent in self.agents:
             frame = self.merged.frames.get(agent.name)
-            if frame is not None:
+            if frame is None:
+                continue
+            if not agent.merged:
+                logger.info("%s: map merged at sim time %.1f s", agent.name, now)
+                agent.adopt_shared_frame(frame, now)
+                self.goals[agent.name] = None
+            else:
                 agent.frame_in_shared = frame
         self.static_costmap.update_from_map(self.merged.occupancy(), self.merged.spec)
+        for agent in self.agents:
+            if agent.solo is not None:
+                agent.solo.static.update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
         self.stats.map_updates += 1
 
     def _collect_results(self, now: float) -> None:
         for agent in self.agents:
             navigator = agent.navigator
-            if navigator.status in (NavStatus.SUCCEEDED, NavStatus.FAILED):
-                result = navigator.last_result
-                goal = self.goals.get(agent.name)
-                if result is not None and result.succeeded:
-                    self.stats.goals_reached += 1
-                elif result is not None:
-                    self.stats.goals_failed += 1
-                    codes = self.stats.failure_codes
-                    codes[result.error_name] = codes.get(result.error_name, 0) + 1
-                    if goal is not None:
-                        self.blacklist.add(goal.x, goal.y, now)
-                    logger.debug("%s: goal failed: %s", agent.name, result.message)
-                navigator.status = NavStatus.IDLE
-                self.goals[agent.name] = None
-                self._returning.discard(agent.name)
+            if navigator.status not in (NavStatus.SUCCEEDED, NavStatus.FAILED):
+                continue
+            result = navigator.last_result
+            goal = self.goals.get(agent.name)
+            if result is not None and result.succeeded:
+                self.stats.goals_reached += 1
+            elif result is not None:
+                self.stats.goals_failed += 1
+                codes = self.stats.failure_codes
+                codes[result.error_name] = codes.get(result.error_name, 0) + 1
+                blacklist = agent.solo.blacklist if agent.solo is not None else self.blacklist
+                if goal is not None:
+                    blacklist.add(goal.x, goal.y, now)
+                logger.debug("%s: goal failed: %s", agent.name, result.message)
+            navigator.status = NavStatus.IDLE
+            self.goals[agent.name] = None
+            self._returning.discard(agent.name)
 
-    def _decide(self, now: float) -> None:
+    def _decide_when_due(self, now: float) -> None:
+        due = self.settings.decision_period_s
+
+        def ready(last: float, idle: bool) -> bool:
+            since = now - last
+            return since >= due or (idle and since >= _IDLE_DECISION_INTERVAL_S)
+
+        merged = [agent for agent in self.agents if agent.solo is None]
+        if merged and ready(self._last_decision_s, any(self.goals[a.name] is None for a in merged)):
+            self._decide_shared(now, merged)
+        for agent in self.agents:
+            solo = agent.solo
+            if solo is not None and ready(solo.last_decision_s, self.goals[agent.name] is None):
+                self._decide_solo(now, agent, solo)
+        solo_done = all(agent.solo is None or agent.solo.complete for agent in self.agents)
+        busy = any(goal is not None for goal in self.goals.values())
+        if self._shared_complete and solo_done and not busy:
+            self._finish_exploration(now)
+
+    def _decide_shared(self, now: float, agents: list[RobotAgent]) -> None:
         assert self.merged is not None
         self._last_decision_s = now
-        self.stats.decisions += 1
-        snapshots = []
-        for agent in self.agents:
-            pose = agent.shared_pose
-            if pose is None:
-                continue
-            goal = self.goals[agent.name]
-            snapshots.append(RobotSnapshot(agent.name, pose, goal, needs_goal=goal is None))
         costmap = self.static_costmap.costmap
         assert costmap is not None
+        robots = tuple(
+            RobotSnapshot(a.name, a.working_pose, self.goals[a.name], self.goals[a.name] is None)
+            for a in agents
+        )
         view = ExplorationView(
             now_s=now,
             occupancy=self.merged.occupancy(),
             spec=self.merged.spec,
             costmap=costmap,
-            robots=tuple(snapshots),
+            robots=robots,
             allocator=self.allocator,
             blacklist=self.blacklist,
             sensor_range_m=self.settings.sensor_range_m,
         )
-        decision = self.strategy.decide(view)
+        decision = self._apply(view, {a.name: a for a in agents}, now)
         if decision.candidate_points is not None:
             self.frontier_points = decision.candidate_points
-        by_name = {agent.name: agent for agent in self.agents}
+        self._shared_complete = decision.complete
+
+    def _decide_solo(self, now: float, agent: RobotAgent, solo: SoloExploration) -> None:
+        solo.last_decision_s = now
+        costmap = solo.static.costmap
+        if costmap is None:
+            return
+        goal = self.goals[agent.name]
+        view = ExplorationView(
+            now_s=now,
+            occupancy=agent.mapper.occupancy(),
+            spec=agent.mapper.spec,
+            costmap=costmap,
+            robots=(RobotSnapshot(agent.name, agent.map_pose, goal, goal is None),),
+            allocator=self.allocator,
+            blacklist=solo.blacklist,
+            sensor_range_m=self.settings.sensor_range_m,
+        )
+        solo.complete = self._apply(view, {agent.name: agent}, now).complete
+
+    def _apply(
+        self, view: ExplorationView, agents: dict[str, RobotAgent], now: float
+    ) -> ExplorationDecision:
+        """Run the strategy on a view and start or cancel the robots' goals."""
+        self.stats.decisions += 1
+        decision = self.strategy.decide(view)
         for name, goal in decision.goals.items():
-            agent = by_name[name]
-            pose = agent.shared_pose
-            if pose is None:
-                continue
-            agent.navigator.start(goal, now, pose)
+            agent = agents[name]
+            agent.navigator.start(goal, now, agent.working_pose)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:
             if self.goals.get(name) is not None:
-                by_name[name].navigator.cancel(now, "no frontier left for this robot")
-                by_name[name].navigator.status = NavStatus.IDLE
+                agents[name].navigator.cancel(now, "no frontier left for this robot")
+                agents[name].navigator.status = NavStatus.IDLE
                 self.goals[name] = None
-        busy = any(goal is not None for goal in self.goals.values())
-        if decision.complete and not busy:
-            self._finish_exploration(now)
+        return decision
 
     def _finish_exploration(self, now: float) -> None:
         if not self.settings.return_to_start:
@@ -279,29 +344,27 @@ class ExplorationMission:
             return
         self.phase = MissionPhase.RETURNING
         for agent in self.agents:
-            pose = agent.shared_pose
-            if pose is None:
-                continue
-            agent.navigator.start(agent.start_in_world, now, pose)
-            self.goals[agent.name] = agent.start_in_world
+            start = agent.start_in_working_frame
+            agent.navigator.start(start, now, agent.working_pose)
+            self.goals[agent.name] = start
             self._returning.add(agent.name)
 
     def _drive(self, now: float) -> None:
         for agent in self.agents:
-            pose = agent.shared_pose
             costmap = agent.current_costmap()
-            if pose is None or costmap is None or not agent.navigator.active:
+            if costmap is None or not agent.navigator.active:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
                 continue
-            linear, angular = agent.navigator.update(now, pose, costmap, self._dt)
+            linear, angular = agent.navigator.update(now, agent.working_pose, costmap, self._dt)
             self.backend.command_velocity(agent.name, linear, angular)
 
     def _sample_coverage(self, now: float) -> None:
         self._last_coverage_s = now
         if self.reference is not None and self.merged is not None:
-            self.coverage.record(
-                now, self.reference.coverage(self.merged.observed, self.merged.spec)
+            coverage = self.reference.coverage(
+                self.merged.observed, self.merged.spec, self.shared_frame_in_world
             )
+            self.coverage.record(now, coverage)
 
     def _check_stop(self, now: float) -> None:
         if self.phase is MissionPhase.RETURNING and not self._returning:

@@ -87,9 +87,14 @@ class MergedMap:
 
 
 class MapMerger(Protocol):
-    """Fuses robot maps into one map in the shared frame."""
+    """Fuses robot maps into one map in the shared frame.
+
+    ``uses_start_poses`` says whether the merger needs each map's frame (from the robots'
+    known start poses) or estimates the frames itself from the maps.
+    """
 
     name: str
+    uses_start_poses: bool
 
     def merge(self, maps: Sequence[RobotMap]) -> MergedMap:
         """Return the merged map of all robots whose frame is known or estimated."""

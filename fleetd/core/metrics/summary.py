@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fleetd.core.fleet.exploration_mission import MissionPhase
+from fleetd.core.geometry import wrap_angle
 
 if TYPE_CHECKING:
     from fleetd.core.fleet.exploration_mission import ExplorationMission
@@ -35,6 +37,9 @@ class ExplorationSummary:
         Standard deviation of ``robot_coverage`` (how evenly the work was shared).
     overlap_rate : float
         ``sum(robot_coverage) - 1``: how much was mapped more than once (Explore-Bench).
+    merge_rotation_error_deg, merge_translation_error_m : list of float or None
+        When the merger estimated the map frames: per robot, the error of its estimated frame
+        against the true relative start pose (None while not merged); empty otherwise.
     complete : bool
         True when exploration ended because no reachable frontier was left (or the coverage
         target was met), False when it ran out of time.
@@ -51,6 +56,8 @@ class ExplorationSummary:
     robot_coverage: list[float]
     coverage_std: float
     overlap_rate: float
+    merge_rotation_error_deg: list[float | None]
+    merge_translation_error_m: list[float | None]
     complete: bool
     phase: str
     robots: int
@@ -72,6 +79,7 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
             )
             for agent in mission.agents
         ]
+    rotation_errors, translation_errors = merge_errors(mission)
     return ExplorationSummary(
         coverage=round(mission.coverage.latest, 6),
         t90_s=mission.coverage.time_to(0.90),
@@ -84,6 +92,8 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
         robot_coverage=[round(value, 6) for value in robot_coverage],
         coverage_std=round(float(np.std(robot_coverage)), 6) if robot_coverage else 0.0,
         overlap_rate=round(sum(robot_coverage) - 1.0, 6) if robot_coverage else 0.0,
+        merge_rotation_error_deg=rotation_errors,
+        merge_translation_error_m=translation_errors,
         complete=mission.phase is MissionPhase.COMPLETE,
         phase=mission.phase.value,
         robots=len(mission.agents),
@@ -92,3 +102,26 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
         goals_failed=stats.goals_failed,
         goal_failures=dict(stats.failure_codes),
     )
+
+
+def merge_errors(mission: ExplorationMission) -> tuple[list[float | None], list[float | None]]:
+    """Rotation (deg) and translation (m) error of each estimated map frame, or empty lists.
+
+    The shared frame is the first robot's map frame, so the truth for robot ``i`` is its start
+    pose relative to the first robot's start.
+    """
+    if mission.shared_frame_in_world is None:
+        return [], []
+    anchor = mission.agents[0].start_in_world.inverse()
+    rotations: list[float | None] = []
+    translations: list[float | None] = []
+    for agent in mission.agents:
+        estimate = agent.frame_in_shared
+        if estimate is None:
+            rotations.append(None)
+            translations.append(None)
+            continue
+        truth = anchor.compose(agent.start_in_world)
+        rotations.append(round(abs(math.degrees(wrap_angle(estimate.theta - truth.theta))), 4))
+        translations.append(round(estimate.distance_to(truth), 4))
+    return rotations, translations
