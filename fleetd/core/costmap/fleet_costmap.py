@@ -93,6 +93,9 @@ class RobotCostmap:
         Inflation of the local marks (the same parameters as the static map's).
     robot_radius_m : float
         Footprint radius of the other robots, m.
+    robot_margin_m : float
+        Extra radius marked around another robot, so that a path past it leaves room for
+        control error and both bodies, m.
     window_m : float
         Half-size of the local window around the robot, m.
     """
@@ -103,11 +106,13 @@ class RobotCostmap:
         inflation_layer: InflationLayer,
         *,
         robot_radius_m: float = 0.105,
+        robot_margin_m: float = 0.1,
         window_m: float = 3.2,
     ) -> None:
         self.obstacle_layer = obstacle_layer
         self.inflation_layer = inflation_layer
         self.robot_radius_m = robot_radius_m
+        self.robot_margin_m = robot_margin_m
         self.window_m = window_m
 
     def update_from_scan(
@@ -172,7 +177,8 @@ class RobotCostmap:
         """Set the footprint cells of the other robots inside the window."""
         if not others_xy:
             return
-        reach = int(np.ceil(self.robot_radius_m / spec.resolution)) + 1
+        radius = self.robot_radius_m + self.robot_margin_m
+        reach = int(np.ceil(radius / spec.resolution)) + 1
         for other_x, other_y in others_xy:
             other_row, other_col = spec.world_to_cell(other_x, other_y)
             local_rows = slice(
@@ -185,7 +191,7 @@ class RobotCostmap:
                 continue
             cell_rows, cell_cols = np.ogrid[local_rows, local_cols]
             x, y = spec.cell_to_world(cell_rows, cell_cols)
-            body = np.hypot(x - other_x, y - other_y) <= self.robot_radius_m
+            body = np.hypot(x - other_x, y - other_y) <= radius
             seeds[
                 local_rows.start - rows.start : local_rows.stop - rows.start,
                 local_cols.start - cols.start : local_cols.stop - cols.start,

@@ -101,6 +101,7 @@ class RobotAgent:
     scans_integrated: int = 0
     path_length_m: float = 0.0
     _last_true_pose: Pose2D | None = None
+    static_costmap: Costmap | None = None
     _costmap_snapshot: Costmap | None = None
     solo: SoloExploration | None = None
 
@@ -199,6 +200,7 @@ class RobotAgent:
         and the other robots (shared-frame positions; ignored until the robot is merged)."""
         pose = self.working_pose
         others = others_xy if self.merged else []
+        self.static_costmap = static
         self._costmap_snapshot = self.costmap.compose(static, (pose.x, pose.y), others)
         return self._costmap_snapshot
 

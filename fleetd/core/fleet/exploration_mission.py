@@ -16,6 +16,7 @@ import numpy as np
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.fleet.solo import SoloExploration
+from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.metrics.coverage import CoverageLog
 from fleetd.core.navigation.result import NavStatus
 
@@ -152,6 +153,7 @@ class ExplorationMission:
         self._last_decision_s = -1e9
         self._last_coverage_s = -1e9
         self._shared_complete = False
+        self.traffic = TrafficManager()
         self._returning: set[str] = set()
         for agent in agents:
             if not agent.merged:
@@ -189,6 +191,7 @@ class ExplorationMission:
         sensing = all(agent.scans_integrated > 0 for agent in self.agents)
         if self.phase is MissionPhase.EXPLORING and sensing and self.merged is not None:
             self._decide_when_due(now)
+        self.traffic.update(now, self.agents)
         self._drive(now)
         if now - self._last_coverage_s >= self.settings.coverage_period_s:
             self._sample_coverage(now)
@@ -243,6 +246,8 @@ class ExplorationMission:
             navigator = agent.navigator
             if navigator.status not in (NavStatus.SUCCEEDED, NavStatus.FAILED):
                 continue
+            if self.traffic.is_yielding(agent.name):
+                continue  # the give-way owns the navigator until it hands the goal back
             result = navigator.last_result
             goal = self.goals.get(agent.name)
             if result is not None and result.succeeded:
@@ -327,12 +332,14 @@ class ExplorationMission:
         self.stats.decisions += 1
         decision = self.strategy.decide(view)
         for name, goal in decision.goals.items():
+            if self.traffic.is_yielding(name):
+                continue
             agent = agents[name]
             agent.navigator.start(goal, now, agent.working_pose)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:
-            if self.goals.get(name) is not None:
+            if self.goals.get(name) is not None and not self.traffic.is_yielding(name):
                 agents[name].navigator.cancel(now, "no frontier left for this robot")
                 agents[name].navigator.status = NavStatus.IDLE
                 self.goals[name] = None

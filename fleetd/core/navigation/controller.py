@@ -9,7 +9,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE, MAX_NON_OBSTACLE, NO_INFORMATION
+from fleetd.core.costmap.values import (
+    INSCRIBED_INFLATED_OBSTACLE,
+    LETHAL_OBSTACLE,
+    MAX_NON_OBSTACLE,
+    NO_INFORMATION,
+)
 from fleetd.core.geometry import Pose2D, wrap_angle
 from fleetd.core.navigation.path import cumulative_length, resample_polyline
 
@@ -41,6 +46,8 @@ class ControllerSettings:
         How far ahead along the path the costmap is checked for a block, m.
     rotate_to_heading_threshold_rad : float
         Rotate in place when the carrot is further off the heading than this, rad.
+    collision_check_time_s : float
+        How far ahead in time the commanded arc is checked against the costmap, s.
     rotate_gain : float
         Proportional gain of in-place rotation, 1/s.
     linear_accel_mps2 : float
@@ -59,6 +66,7 @@ class ControllerSettings:
     obstacle_slow_cost: int = 120
     collision_check_distance_m: float = 0.6
     rotate_to_heading_threshold_rad: float = 0.8
+    collision_check_time_s: float = 1.0
     rotate_gain: float = 2.5
     linear_accel_mps2: float = 2.5
 
@@ -83,6 +91,8 @@ class ControlOutput:
 
 
 _PATH_SPACING_M = 0.05
+_ALIGNED_RAD = 0.15
+_MIN_CHECK_M = 0.3
 _BLOCK_CHECK_START_M = 0.12
 _CLOSEST_SEARCH_WINDOW = 60
 
@@ -107,6 +117,11 @@ class RegulatedPurePursuit:
     def path(self) -> np.ndarray:
         """The (N, 2) path being followed, resampled at 5 cm."""
         return self._path
+
+    @property
+    def remaining_path(self) -> np.ndarray:
+        """The (M, 2) part of the path still ahead of the robot, m."""
+        return self._path[self._index :]
 
     def set_path(self, path_xy: np.ndarray) -> None:
         """Start following a new (N, 2) world path (m)."""
@@ -189,6 +204,19 @@ class RegulatedPurePursuit:
         if abs(angular) > settings.max_angular_radps:
             scale = settings.max_angular_radps / abs(angular)
             linear, angular = linear * scale, angular * scale
+        if self._arc_collides(pose, linear, angular, costmap):
+            # pure pursuit cuts corners: turn towards the carrot in place, or replan if aligned
+            self._last_linear = 0.0
+            if abs(bearing) < _ALIGNED_RAD:
+                return ControlOutput(0.0, 0.0, FollowStatus.BLOCKED, remaining)
+            turn = float(
+                np.clip(
+                    settings.rotate_gain * bearing,
+                    -settings.max_angular_radps,
+                    settings.max_angular_radps,
+                )
+            )
+            return ControlOutput(0.0, turn, FollowStatus.FOLLOWING, remaining)
         self._last_linear = linear
         return ControlOutput(linear, angular, FollowStatus.FOLLOWING, remaining)
 
@@ -216,6 +244,40 @@ class RegulatedPurePursuit:
         rows, cols = costmap.spec.world_to_cell(points[:, 0], points[:, 1])
         inside = costmap.spec.contains(rows, cols)
         return costmap.cost[rows[inside], cols[inside]]
+
+    def _arc_collides(self, pose: Pose2D, linear: float, angular: float, costmap: Costmap) -> bool:
+        """Nav2 RPP's collision check: would driving the command for ``collision_check_time_s``
+        (and at least ``_MIN_CHECK_M`` of travel) bring the robot's centre into collision?
+
+        From free space, any inscribed or lethal cell on the arc is a collision. A robot already
+        in inscribed cost may only take an arc that leads out of it without touching a lethal
+        cell, so it never slides along a wall."""
+        if abs(linear) < 1e-4:
+            return False
+        travel = max(abs(linear) * self.settings.collision_check_time_s, _MIN_CHECK_M)
+        steps = max(2, int(np.ceil(travel / (0.5 * costmap.spec.resolution))))
+        arc = np.linspace(0.0, travel, steps + 1)[1:] * np.sign(linear)
+        if abs(angular) < 1e-6:
+            x = pose.x + arc * math.cos(pose.theta)
+            y = pose.y + arc * math.sin(pose.theta)
+        else:
+            radius = linear / angular
+            heading = pose.theta + arc / radius
+            x = pose.x + radius * (np.sin(heading) - math.sin(pose.theta))
+            y = pose.y - radius * (np.cos(heading) - math.cos(pose.theta))
+        rows, cols = costmap.spec.world_to_cell(x, y)
+        inside = costmap.spec.contains(rows, cols)
+        costs = costmap.cost[rows[inside], cols[inside]]
+        if costmap.unknown_traversable:
+            costs = np.where(costs == NO_INFORMATION, 0, costs)
+        if costs.size == 0:
+            return False
+        row, col = costmap.spec.world_to_cell(pose.x, pose.y)
+        here = int(costmap.cost[row, col]) if costmap.spec.contains(row, col) else 0
+        blocked = costs >= INSCRIBED_INFLATED_OBSTACLE
+        if here < INSCRIBED_INFLATED_OBSTACLE or here == NO_INFORMATION:
+            return bool(blocked.any())
+        return bool((costs >= LETHAL_OBSTACLE).any() or blocked.all())
 
     def _blocked_ahead(self, costmap: Costmap) -> bool:
         costs = self._path_cells_ahead(

@@ -97,6 +97,7 @@ class Navigator:
         self._backup_until_s = -1.0
         self._recoveries = 0
         self._replans = 0
+        self._stuck_since_s: float | None = None
 
     # -- goal lifecycle -------------------------------------------------------------------------
 
@@ -148,7 +149,7 @@ class Navigator:
         due = now_s - self._last_plan_s >= self.settings.replan_period_s
         allowed = now_s - self._last_plan_s >= self.settings.min_replan_interval_s
         if (self._replan_requested or due) and allowed and not self._plan(now_s, pose, costmap):
-            return 0.0, 0.0
+            return self._stuck(now_s)
         if self.status is not NavStatus.ACTIVE:
             return 0.0, 0.0
         output = self.controller.compute(pose, costmap, dt)
@@ -157,8 +158,27 @@ class Navigator:
             return 0.0, 0.0
         if output.status in (FollowStatus.BLOCKED, FollowStatus.NO_PATH):
             self._replan_requested = True
-            return 0.0, 0.0
+            return self._stuck(now_s)
+        self._stuck_since_s = None
         return output.linear, output.angular
+
+    def _stuck(self, now_s: float) -> tuple[float, float]:
+        """Stop this cycle, remembering since when the robot could not drive."""
+        if self._stuck_since_s is None:
+            self._stuck_since_s = now_s
+        return 0.0, 0.0
+
+    def stuck_for(self, now_s: float) -> float:
+        """How long (s) the robot has been stopped by a blocked path or failed plans; 0 if not."""
+        if self.status is not NavStatus.ACTIVE or self._stuck_since_s is None:
+            return 0.0
+        return now_s - self._stuck_since_s
+
+    def hold(self, now_s: float) -> None:
+        """The robot is waiting on purpose (for traffic): restart the progress checker and
+        forget planning failures, which the waiting causes."""
+        self._progress_anchor = (now_s, self._last_pose)
+        self._plan_failures = 0
 
     def _plan(self, now_s: float, pose: Pose2D, costmap: Costmap) -> bool:
         """Plan from the current pose; False when the cycle must not drive."""

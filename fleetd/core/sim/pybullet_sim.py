@@ -32,6 +32,7 @@ _AXLE_HEIGHT_M = 0.033
 _WHEEL_JOINTS = (0, 1)
 _CASTER_LINK = 2
 _WHEEL_TORQUE_NM = 1.5
+_RELEASE_M = 0.01
 
 
 @dataclass(frozen=True, slots=True)
@@ -247,15 +248,26 @@ class PyBulletSim:
             )
 
     def _count_contacts(self) -> None:
+        """Count a collision event when a robot starts touching a wall or another robot.
+
+        Bullet reports pairs within its contact margin too: a pair starts touching at a contact
+        distance <= 0 and stops only once it is ``_RELEASE_M`` apart, so one bump counts once.
+        """
         touching: set[tuple[int, int]] = set()
+        near: set[tuple[int, int]] = set()
         for contact in pybullet.getContactPoints(physicsClientId=self._client):
             body_a, body_b = contact[1], contact[2]
             if self._floor in (body_a, body_b):
                 continue
-            if body_a in self._robot_bodies or body_b in self._robot_bodies:
-                touching.add((min(body_a, body_b), max(body_a, body_b)))
+            if body_a not in self._robot_bodies and body_b not in self._robot_bodies:
+                continue
+            pair = (min(body_a, body_b), max(body_a, body_b))
+            if contact[8] <= 0.0:
+                touching.add(pair)
+            if contact[8] <= _RELEASE_M:
+                near.add(pair)
         self._collisions += len(touching - self._touching)
-        self._touching = touching
+        self._touching = touching | (self._touching & near)
 
     def _sweep_lidar(self) -> None:
         if not self._robots:

@@ -54,9 +54,11 @@ def test_other_robots_become_inflated_obstacles_near_the_robot_only():
     _, static = static_costmap()
     local = robot_costmap()
     composed = local.compose(static, (0.0, 0.0), [(1.0, 0.0), (4.5, -4.5)])
+    # the other robot's body plus a 0.1 m margin is lethal, then the usual inflation
     assert cost_at(composed, 1.0, 0.0) == LETHAL_OBSTACLE
-    assert cost_at(composed, 1.0 + 0.15, 0.0) == INSCRIBED_INFLATED_OBSTACLE
-    assert cost_at(composed, 1.0 + 0.4, 0.0) > 0
+    assert cost_at(composed, 1.0 + 0.18, 0.0) == LETHAL_OBSTACLE
+    assert cost_at(composed, 1.0 + 0.28, 0.0) == INSCRIBED_INFLATED_OBSTACLE
+    assert 0 < cost_at(composed, 1.0 + 0.5, 0.0) < INSCRIBED_INFLATED_OBSTACLE
     assert cost_at(composed, 4.5, -4.5) == 0  # outside the local window
     assert cost_at(static, 1.0, 0.0) == 0  # the shared costmap is untouched
     assert local.compose(static, (0.0, 0.0), []) is static
