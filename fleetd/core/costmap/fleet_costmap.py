@@ -15,6 +15,7 @@ import numpy as np
 
 from fleetd.core.costmap.static_layer import StaticLayer
 from fleetd.core.costmap.values import (
+    FREE_SPACE,
     INSCRIBED_INFLATED_OBSTACLE,
     LETHAL_OBSTACLE,
     NO_INFORMATION,
@@ -123,9 +124,33 @@ class RobotCostmap:
         range_min: float,
         range_max: float,
         stamp_s: float = 0.0,
+        static: Costmap | None = None,
     ) -> None:
-        """Mark and clear the robot's obstacle layer with one scan (shared-frame pose)."""
-        self.obstacle_layer.update(pose, ranges, angles, range_min, range_max, stamp_s)
+        """Mark and clear the robot's obstacle layer with one scan (working-frame pose).
+
+        With the ``static`` costmap given, the layer keeps only what the map does not already
+        hold: marks on cells the map calls inscribed or lethal are dropped, and when the scan
+        has nothing new to mark and the layer no marks within reach, the (costly) ray-tracing
+        pass is skipped -- in a static world the layer then costs almost nothing.
+        """
+        if static is not None:
+            self.obstacle_layer.resize_to(static.spec)
+            novel = _novel_returns(static, pose, ranges, angles, range_max)
+            if not novel.any() and not self._marks_within_reach(pose):
+                return
+        layer = self.obstacle_layer
+        layer.update(pose, ranges, angles, range_min, range_max, stamp_s)
+        if static is not None:
+            rows, cols = _window(layer.spec, (pose.x, pose.y), layer.obstacle_max_range_m)
+            mapped = static.cost[rows, cols]
+            mapped = (mapped >= INSCRIBED_INFLATED_OBSTACLE) & (mapped != NO_INFORMATION)
+            window = layer.cost[rows, cols]
+            window[mapped & (window == LETHAL_OBSTACLE)] = FREE_SPACE
+
+    def _marks_within_reach(self, pose: Pose2D) -> bool:
+        layer = self.obstacle_layer
+        rows, cols = _window(layer.spec, (pose.x, pose.y), layer.raytrace_max_range_m)
+        return bool((layer.cost[rows, cols] == LETHAL_OBSTACLE).any())
 
     def clear_obstacles(self) -> None:
         """Forget every LiDAR mark (Nav2's clear-costmap recovery)."""
@@ -207,3 +232,19 @@ def _window(spec: GridSpec, centre_xy: tuple[float, float], half_m: float) -> tu
         slice(max(0, row - half), min(spec.height, row + half + 1)),
         slice(max(0, col - half), min(spec.width, col + half + 1)),
     )
+
+
+def _novel_returns(
+    static: Costmap, pose: Pose2D, ranges: np.ndarray, angles: np.ndarray, range_max: float
+) -> np.ndarray:
+    """(N,) bool: beams whose return lands where the static costmap sees no obstacle."""
+    hit = np.isfinite(ranges) & (ranges < range_max)
+    heading = angles + pose.theta
+    x = pose.x + np.where(hit, ranges, 0.0) * np.cos(heading)
+    y = pose.y + np.where(hit, ranges, 0.0) * np.sin(heading)
+    rows, cols = static.spec.world_to_cell(x, y)
+    inside = static.spec.contains(rows, cols)
+    known = np.zeros(len(ranges), dtype=bool)
+    costs = static.cost[rows[inside], cols[inside]]
+    known[inside] = (costs >= INSCRIBED_INFLATED_OBSTACLE) & (costs != NO_INFORMATION)
+    return hit & ~known

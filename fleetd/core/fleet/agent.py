@@ -142,6 +142,7 @@ class RobotAgent:
         self.navigator.cancel(now_s, "map merged: goal was in the robot's own frame")
         self.costmap.clear_obstacles()
         self._costmap_snapshot = None
+        self.static_costmap = None
         self.solo = None
 
     def sense(self, backend: RobotBackend, others_xy: list[tuple[float, float]]) -> bool:
@@ -182,7 +183,13 @@ class RobotAgent:
         )
         self.scans_integrated += 1
         self.costmap.update_from_scan(
-            pose, ranges, scan.angles, scan.range_min, scan.range_max, stamp_s=scan.stamp_s
+            pose,
+            ranges,
+            scan.angles,
+            scan.range_min,
+            scan.range_max,
+            stamp_s=scan.stamp_s,
+            static=self.static_costmap,
         )
 
     def robot_map(self) -> RobotMap:

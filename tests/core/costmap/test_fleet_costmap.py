@@ -79,3 +79,17 @@ def test_lidar_marks_are_inflated_and_unknown_cells_only_take_lethal_costs():
     # after the mark's time to live, a new scan near it expires it
     local.update_from_scan(Pose2D(0.0, 0.0, 0.0), ranges[:0], angles[:0], 0.1, 3.5, stamp_s=6.0)
     assert cost_at(local.compose(static, (0.0, 0.0), []), 1.52, 0.0) == 0
+
+
+def test_with_the_static_map_only_unmapped_obstacles_are_marked():
+    _, static = static_costmap()
+    local = robot_costmap()
+    pose = Pose2D(-3.0, 0.0, 0.0)
+    wall = np.array([np.pi])  # the mapped west wall, 1.85 m behind the robot
+    local.update_from_scan(pose, np.array([1.85]), wall, 0.1, 3.5, stamp_s=0.0, static=static)
+    assert not (local.obstacle_layer.cost == LETHAL_OBSTACLE).any()
+    # a box the map does not know is marked, and cleared once a later scan sees past it
+    local.update_from_scan(pose, np.array([1.0]), np.array([0.0]), 0.1, 3.5, 1.0, static)
+    assert cost_at(local.compose(static, (-3.0, 0.0), []), -1.98, 0.0) == LETHAL_OBSTACLE
+    local.update_from_scan(pose, np.array([np.inf]), np.array([0.0]), 0.1, 3.5, 2.0, static)
+    assert not (local.obstacle_layer.cost == LETHAL_OBSTACLE).any()
