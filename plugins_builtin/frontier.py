@@ -117,21 +117,25 @@ class FrontierStrategy:
         )
 
     def _distance_matrix(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
-        """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable."""
-        coarse = max_pool(view.costmap.planning_cost(), self.distance_coarsening)
+        """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable.
+
+        Distances come from a coarsened costmap; a robot that reaches no goal there is checked
+        again at full resolution, so coarsening never ends exploration early."""
+        planning = view.costmap.planning_cost()
+        coarse = max_pool(planning, self.distance_coarsening)
         goals_rc = np.array([f.goal_rc for f in frontiers])
-        return np.array(
-            [
-                distances_to_goals(
-                    view.costmap,
-                    (robot.pose.x, robot.pose.y),
-                    goals_rc,
-                    factor=self.distance_coarsening,
-                    coarse_cost=coarse,
+        rows = []
+        for robot in view.robots:
+            source = (robot.pose.x, robot.pose.y)
+            row = distances_to_goals(
+                view.costmap, source, goals_rc, factor=self.distance_coarsening, coarse_cost=coarse
+            )
+            if self.distance_coarsening > 1 and not np.isfinite(row).any():
+                row = distances_to_goals(
+                    view.costmap, source, goals_rc, factor=1, coarse_cost=planning
                 )
-                for robot in view.robots
-            ]
-        ).reshape(len(view.robots), len(frontiers))
+            rows.append(row)
+        return np.array(rows).reshape(len(view.robots), len(frontiers))
 
     def _current_frontiers(
         self, robots: tuple[RobotSnapshot, ...], frontiers: list[Frontier]
