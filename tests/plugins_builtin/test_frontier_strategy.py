@@ -17,11 +17,12 @@ SPEC = GridSpec(0.05, 0.0, 0.0, 200, 60)  # 10 m x 3 m corridor
 
 
 def corridor(known_from: int, known_to: int) -> np.ndarray:
-    """Known free between two columns, unknown beyond both ends, walls along the sides."""
+    """Known free between two columns, unknown beyond both ends (walled at the grid edge)."""
     occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
     occupancy[:, known_from:known_to] = 0
     occupancy[:3, known_from:known_to] = 100
     occupancy[-3:, known_from:known_to] = 100
+    occupancy[:, [0, -1]] = np.where(occupancy[:, [0, -1]] == 0, 100, occupancy[:, [0, -1]])
     return occupancy
 
 

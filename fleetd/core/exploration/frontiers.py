@@ -48,7 +48,8 @@ class Frontier:
 def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     """Cells that are known free and touch open unknown space (8-neighbourhood).
 
-    Unknown pockets narrower than 5 cells (the unseen inside of walls) do not count.
+    Unknown pockets narrower than 5 cells (the unseen inside of walls) do not count; the space
+    beyond the grid's edge counts as unknown.
 
     Parameters
     ----------
@@ -61,12 +62,16 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     """
     # square erosion/dilation as separable minimum/maximum filters: exact and much faster
     unknown_cells = unknown(occupancy).view(np.uint8)
+    # beyond the grid's edge lies space nobody has seen: unknown (cval=1), so free cells on
+    # the edge of a map that has not grown yet are frontiers too
     open_unknown = ndimage.maximum_filter(
-        ndimage.minimum_filter(unknown_cells, size=_OPENING_CELLS, mode="nearest"),
+        ndimage.minimum_filter(unknown_cells, size=_OPENING_CELLS, mode="constant", cval=1),
         size=_OPENING_CELLS,
         mode="constant",
+        cval=1,
     )
-    near_unknown = ndimage.maximum_filter(open_unknown, size=3, mode="constant")
+    open_unknown &= unknown_cells  # an opening never adds cells (the border trick would)
+    near_unknown = ndimage.maximum_filter(open_unknown, size=3, mode="constant", cval=1)
     return known_free(occupancy) & near_unknown.astype(bool)
 
 

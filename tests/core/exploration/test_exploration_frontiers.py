@@ -31,6 +31,8 @@ def test_frontier_cells_are_free_cells_next_to_unknown():
 
 def test_unknown_slivers_inside_walls_are_not_frontiers():
     occupancy = np.zeros(SPEC.shape, dtype=np.int8)
+    occupancy[[0, -1], :] = 100
+    occupancy[:, [0, -1]] = 100
     occupancy[:, 10:13] = 100
     occupancy[5:20, 11] = -1  # the unseen core of a 3-cell wall
     assert not frontier_mask(occupancy).any()
@@ -74,3 +76,14 @@ def test_no_frontier_in_a_closed_room():
     occupancy = np.full(SPEC.shape, 100, dtype=np.int8)
     occupancy[5:25, 5:25] = 0
     assert detect_frontiers(occupancy, SPEC, occupancy == 0) == []
+
+
+def test_free_cells_on_the_edge_of_the_grid_are_frontiers():
+    occupancy = np.zeros(SPEC.shape, dtype=np.int8)  # all known free, nothing unknown inside
+    occupancy[:, 0] = 100
+    occupancy[0, :] = 100
+    occupancy[-1, :] = 100
+    mask = frontier_mask(occupancy)
+    # the east edge (last column) borders space the map does not cover yet
+    assert mask[1:-1, -1].all()
+    assert not mask[1:-1, 1:-1].any()
