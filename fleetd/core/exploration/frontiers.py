@@ -75,6 +75,26 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     return known_free(occupancy) & near_unknown.astype(bool)
 
 
+def cluster_frontiers(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """Label frontier cells into clusters; cells up to two cells apart join one cluster.
+
+    At the LiDAR's range limit beams are further apart than a cell, so the edge of the seen
+    area is jagged and its frontier breaks into short pieces; bridging one-cell gaps keeps one
+    frontier one cluster (and its size above the minimum).
+
+    Returns
+    -------
+    labels : (H, W) int32
+        Cluster number of every frontier cell, 0 elsewhere.
+    count : int
+        Number of clusters.
+    """
+    bridged = ndimage.binary_dilation(mask, structure=_EIGHT_CONNECTED)
+    labels, count = ndimage.label(bridged, structure=_EIGHT_CONNECTED)
+    labels[~mask] = 0
+    return labels, count
+
+
 def detect_frontiers(
     occupancy: np.ndarray,
     spec: GridSpec,
@@ -103,7 +123,7 @@ def detect_frontiers(
     list of Frontier
         Largest clusters first. Clusters without any passable known-free cell nearby are dropped.
     """
-    labels, count = ndimage.label(frontier_mask(occupancy), structure=_EIGHT_CONNECTED)
+    labels, count = cluster_frontiers(frontier_mask(occupancy))
     if count == 0:
         return []
     sizes = np.bincount(labels.ravel(), minlength=count + 1)

@@ -87,3 +87,15 @@ def test_free_cells_on_the_edge_of_the_grid_are_frontiers():
     # the east edge (last column) borders space the map does not cover yet
     assert mask[1:-1, -1].all()
     assert not mask[1:-1, 1:-1].any()
+
+
+def test_a_jagged_frontier_at_the_range_limit_stays_one_cluster():
+    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
+    occupancy[5:26, 2:20] = 0
+    occupancy[4, 1:21] = occupancy[26, 1:21] = 100
+    occupancy[4:27, 1] = 100  # walled but for the east edge
+    occupancy[6:26:3, 19] = 100  # returns scattered along the edge cut the frontier into pairs
+    passable = occupancy == 0
+    frontiers = detect_frontiers(occupancy, SPEC, passable, min_cells=8)
+    assert len(frontiers) == 1
+    assert frontiers[0].size_cells >= 12
