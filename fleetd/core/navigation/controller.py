@@ -170,15 +170,7 @@ class RegulatedPurePursuit:
         local_x, local_y = cos_t * dx + sin_t * dy, -sin_t * dx + cos_t * dy
         bearing = math.atan2(local_y, local_x)
         if abs(bearing) > settings.rotate_to_heading_threshold_rad:
-            self._last_linear = 0.0
-            angular = float(
-                np.clip(
-                    settings.rotate_gain * bearing,
-                    -settings.max_angular_radps,
-                    settings.max_angular_radps,
-                )
-            )
-            return ControlOutput(0.0, angular, FollowStatus.FOLLOWING, remaining)
+            return self._turn_in_place(bearing, remaining)
 
         distance_sq = max(local_x * local_x + local_y * local_y, 1e-9)
         curvature = 2.0 * local_y / distance_sq
@@ -206,21 +198,20 @@ class RegulatedPurePursuit:
             linear, angular = linear * scale, angular * scale
         if self._arc_collides(pose, linear, angular, costmap):
             # pure pursuit cuts corners: turn towards the carrot in place, or replan if aligned
-            self._last_linear = 0.0
             if abs(bearing) < _ALIGNED_RAD:
-                return ControlOutput(0.0, 0.0, FollowStatus.BLOCKED, remaining)
-            turn = float(
-                np.clip(
-                    settings.rotate_gain * bearing,
-                    -settings.max_angular_radps,
-                    settings.max_angular_radps,
-                )
-            )
-            return ControlOutput(0.0, turn, FollowStatus.FOLLOWING, remaining)
+                return self._stop(FollowStatus.BLOCKED, remaining)
+            return self._turn_in_place(bearing, remaining)
         self._last_linear = linear
         return ControlOutput(linear, angular, FollowStatus.FOLLOWING, remaining)
 
     # -- internals ------------------------------------------------------------------------------
+
+    def _turn_in_place(self, bearing: float, remaining: float) -> ControlOutput:
+        """Rotate towards a bearing (rad, robot frame) without moving forward."""
+        self._last_linear = 0.0
+        limit = self.settings.max_angular_radps
+        angular = float(np.clip(self.settings.rotate_gain * bearing, -limit, limit))
+        return ControlOutput(0.0, angular, FollowStatus.FOLLOWING, remaining)
 
     def _stop(self, status: FollowStatus, remaining: float) -> ControlOutput:
         self._last_linear = 0.0
