@@ -48,6 +48,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "plugins_builtin.astar",
     "plugins_builtin.frontier",
     "plugins_builtin.logodds_merger",
+    "plugins_builtin.overlap_merger",
     "plugins_builtin.hungarian",
     "plugins_builtin.greedy",
     "plugins_builtin.nearest",
