@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import multiprocessing
 import os
 import platform
@@ -179,16 +180,31 @@ def _median(values: list[float | None]) -> float | None:
     return statistics.median(known) if known else None
 
 
+def _time_to(row: dict[str, Any], level: str) -> float:
+    """T90 or T99 of a run, s; ``inf`` when the run never got there (ended early or timed out)."""
+    value = row[f"{level}_s"]
+    return math.inf if value is None else float(value)
+
+
 def _ratio(numerator: float | None, denominator: float | None) -> float | None:
-    if numerator is None or denominator is None or denominator <= 0.0:
+    """``numerator / denominator`` where ``inf`` is a time never reached; None when undefined."""
+    if numerator is None or denominator is None:
         return None
+    if math.isinf(numerator) and math.isinf(denominator):
+        return None
+    if math.isinf(denominator):
+        return 0.0
     return numerator / denominator
 
 
 def summarize_runs(
     rows: list[dict[str, Any]], robots: list[int], allocator: str, baseline: str, compare_at: int
 ) -> dict[str, Any]:
-    """Per-configuration medians, per-seed speed-ups and allocator ratios, and their medians."""
+    """Per-configuration medians, per-seed speed-ups and allocator ratios, and their medians.
+
+    A run that never reached 99 % coverage counts as infinitely slow (``T99 = inf``): its
+    speed-up is 0 and a ratio over it is ``inf``, so a missed target can never raise a median.
+    """
     by_key: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         by_key.setdefault(row["key"], []).append(row)
@@ -198,12 +214,18 @@ def summarize_runs(
             "runs": len(runs),
             "reached_t99": sum(run["t99_s"] is not None for run in runs),
             "timed_out": sum(run["phase"] == "timed_out" for run in runs),
+            "ended_below_t99": sum(
+                run["phase"] == "complete" and run["t99_s"] is None for run in runs
+            ),
             "collisions": sum(run["collisions"] for run in runs),
-            "median_t99_s": _median([run["t99_s"] for run in runs]),
+            "median_t90_s": _median([_time_to(run, "t90") for run in runs]),
+            "median_t99_s": _median([_time_to(run, "t99") for run in runs]),
             "median_bound_s": _median([run["bound"]["bound_s"] for run in runs]),
             "median_sweep_s": _median([run["bound"]["sweep_s"] for run in runs]),
             "median_travel_s": _median([run["bound"]["travel_s"] for run in runs]),
-            "median_t99_over_bound": _median([run["t99_over_bound"] for run in runs]),
+            "median_t99_over_bound": _median(
+                [_time_to(run, "t99") / run["bound"]["bound_s"] for run in runs]
+            ),
             "median_coverage": _median([run["coverage"] for run in runs]),
             "median_sim_time_s": _median([run["sim_time_s"] for run in runs]),
             "median_wall_time_s": _median([run["wall_time_s"] for run in runs]),
@@ -212,37 +234,80 @@ def summarize_runs(
             "median_overlap_rate": _median([run["overlap_rate"] for run in runs]),
             "median_coverage_std": _median([run["coverage_std"] for run in runs]),
         }
-    t99 = {(row["seed"], row["key"]): row["t99_s"] for row in rows}
+    times = {
+        (row["seed"], row["key"], level): _time_to(row, level)
+        for row in rows
+        for level in ("t90", "t99")
+    }
     seeds = sorted({row["seed"] for row in rows})
     single = f"1x{allocator}"
     per_seed = []
     for seed in seeds:
         entry: dict[str, Any] = {"seed": seed}
-        for count in robots:
-            entry[f"t99_{count}"] = t99.get((seed, f"{count}x{allocator}"))
-            if count > 1:
-                entry[f"speedup_{count}"] = _ratio(
-                    t99.get((seed, single)), t99.get((seed, f"{count}x{allocator}"))
+        for level in ("t90", "t99"):
+            suffix = "" if level == "t99" else "_t90"
+            for count in robots:
+                here = times.get((seed, f"{count}x{allocator}", level))
+                entry[f"{level}_{count}"] = here
+                if count > 1:
+                    entry[f"speedup_{count}{suffix}"] = _ratio(
+                        times.get((seed, single, level)), here
+                    )
+            if compare_at > 1:
+                other = times.get((seed, f"{compare_at}x{baseline}", level))
+                entry[f"{level}_{compare_at}_{baseline}"] = other
+                entry[f"allocator_ratio{suffix}"] = _ratio(
+                    other, times.get((seed, f"{compare_at}x{allocator}", level))
                 )
-        if compare_at > 1:
-            entry[f"t99_{compare_at}_{baseline}"] = t99.get((seed, f"{compare_at}x{baseline}"))
-            entry["allocator_ratio"] = _ratio(
-                t99.get((seed, f"{compare_at}x{baseline}")),
-                t99.get((seed, f"{compare_at}x{allocator}")),
-            )
         per_seed.append(entry)
     medians: dict[str, Any] = {}
+    for suffix in ("", "_t90"):
+        for count in robots:
+            if count > 1:
+                medians[f"speedup_{count}{suffix}"] = _median(
+                    [e[f"speedup_{count}{suffix}"] for e in per_seed]
+                )
+        if compare_at > 1:
+            medians[f"allocator_ratio{suffix}"] = _median(
+                [e[f"allocator_ratio{suffix}"] for e in per_seed]
+            )
     for count in robots:
         if count > 1:
-            medians[f"speedup_{count}"] = _median([e[f"speedup_{count}"] for e in per_seed])
             # the ratio of medians, for comparison with the median of ratios
             medians[f"speedup_{count}_of_medians"] = _ratio(
                 configurations.get(single, {}).get("median_t99_s"),
                 configurations.get(f"{count}x{allocator}", {}).get("median_t99_s"),
             )
-    if compare_at > 1:
-        medians["allocator_ratio"] = _median([e["allocator_ratio"] for e in per_seed])
-    return {"configurations": configurations, "per_seed": per_seed, "medians": medians}
+    anomalies = [
+        {"seed": row["seed"], "key": row["key"], "problems": problems}
+        for row in rows
+        if (problems := _problems(row))
+    ]
+    return {
+        "configurations": configurations,
+        "per_seed": per_seed,
+        "medians": medians,
+        "anomalies": anomalies,
+    }
+
+
+def _problems(row: dict[str, Any]) -> list[str]:
+    """What was odd about a run: no T99, collisions, failed goals, unreached bound cells."""
+    problems = []
+    if row["phase"] == "timed_out":
+        problems.append(f"timed out at {row['sim_time_s']:.0f} s, coverage {row['coverage']:.3f}")
+    elif row["t99_s"] is None:
+        problems.append(
+            f"ended ({row['phase']}) at {row['sim_time_s']:.0f} s with coverage "
+            f"{row['coverage']:.3f} < 0.99"
+        )
+    if row["collisions"]:
+        problems.append(f"{row['collisions']} collision(s)")
+    if row["goals_failed"]:
+        problems.append(f"{row['goals_failed']} failed goal(s) {row['goal_failures']}")
+    if row["bound"]["unreached_cells"]:
+        problems.append(f"{row['bound']['unreached_cells']} reference cells off the geodesic field")
+    return problems
 
 
 def _verdict(value: float | None, target: float) -> str:
@@ -255,15 +320,16 @@ def print_summary(
     summary: dict[str, Any], robots: list[int], allocator: str, baseline: str, compare_at: int
 ) -> None:
     """The configuration table, the per-seed ratios and the targets."""
-    print("\n== configurations (medians over seeds) ==")
+    print("\n== configurations (medians over seeds; a run without T99 counts as T99 = inf) ==")
     print(
-        f"{'config':>13} {'runs':>4} {'T99ok':>5} {'tmo':>3} {'coll':>4} {'T99':>6} "
+        f"{'config':>13} {'runs':>4} {'T99ok':>5} {'early':>5} {'tmo':>3} {'coll':>4} {'T99':>6} "
         f"{'sweep':>6} {'travel':>6} {'bound':>6} {'T99/LB':>6} {'cov':>6} {'sim s':>6} "
         f"{'wall s':>6} {'RTF':>5} {'path m':>6} {'overlap':>7} {'cov_std':>7}"
     )
     for key, c in summary["configurations"].items():
         print(
-            f"{key:>13} {c['runs']:>4} {c['reached_t99']:>5} {c['timed_out']:>3} "
+            f"{key:>13} {c['runs']:>4} {c['reached_t99']:>5} {c['ended_below_t99']:>5} "
+            f"{c['timed_out']:>3} "
             f"{c['collisions']:>4} {_fmt(c['median_t99_s'], '6.0f'):>6} "
             f"{c['median_sweep_s']:>6.0f} {c['median_travel_s']:>6.0f} "
             f"{c['median_bound_s']:>6.0f} {_fmt(c['median_t99_over_bound'], '6.2f'):>6} "
@@ -276,7 +342,7 @@ def print_summary(
     columns = [f"T99({count})" for count in robots] + [f"S{count}" for count in multi]
     if compare_at > 1:
         columns += [f"T99({compare_at},{baseline[:4]})", f"{baseline[:4]}/{allocator[:4]}"]
-    print("\n== per seed (T99 in sim s; S<N> = T99(1)/T99(N)) ==")
+    print("\n== per seed (T99 in sim s, inf = never reached; S<N> = T99(1)/T99(N)) ==")
     print(f"{'seed':>6} " + " ".join(f"{column:>13}" for column in columns))
 
     def cells(entry: dict[str, Any]) -> list[str]:
@@ -318,15 +384,25 @@ def print_summary(
             f"T99({baseline})/T99({allocator}) at {compare_at} robots = {_fmt(value, '.2f')}, "
             f"target >= {TARGET_ALLOCATOR_RATIO}: {_verdict(value, TARGET_ALLOCATOR_RATIO)}"
         )
+    on_t90 = [f"S{count} {_fmt(medians.get(f'speedup_{count}_t90'), '.2f')}x" for count in multi]
+    if compare_at > 1:
+        ratio_t90 = _fmt(medians.get("allocator_ratio_t90"), ".2f")
+        on_t90.append(f"{baseline}/{allocator} {ratio_t90}")
+    print("the same on T90 (medians): " + ", ".join(on_t90))
+    print("\n== anomalies ==")
+    for anomaly in summary["anomalies"]:
+        print(f"seed {anomaly['seed']} {anomaly['key']}: " + "; ".join(anomaly["problems"]))
+    if not summary["anomalies"]:
+        print("none")
 
 
 # -- driver -------------------------------------------------------------------------------------
 
 
-def _git_commit() -> str | None:
+def _git(*command: str) -> str | None:
     try:
         done = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
+            ["git", *command],
             cwd=Path(__file__).resolve().parents[1],
             capture_output=True,
             text=True,
@@ -343,11 +419,22 @@ def _setup_logging(level: str) -> None:
     )
 
 
+def _jsonable(value: Any) -> Any:
+    """``value`` with every infinite float (a time never reached) as the string ``"inf"``."""
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, dict):
+        return {key: _jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(item) for item in value]
+    return value
+
+
 def _write(path: Path, meta: dict[str, Any], rows: list[dict[str, Any]], summary: Any) -> None:
     ordered = sorted(rows, key=lambda row: (row["seed"], row["robots"], row["allocator"]))
     payload = {"meta": meta, "runs": ordered, "summary": summary}
     temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(payload, indent=1))
+    temporary.write_text(json.dumps(_jsonable(payload), indent=1, allow_nan=False))
     temporary.replace(path)
 
 
@@ -397,7 +484,11 @@ def main() -> None:
     meta = {
         "argv": sys.argv[1:],
         "args": {key: str(value) for key, value in vars(args).items()},
-        "git_commit": _git_commit(),
+        "git_commit": _git("rev-parse", "HEAD"),
+        # the benchmark measures the code it imported at start: say whether that was committed
+        "git_dirty": _git(
+            "status", "--porcelain", "--untracked-files=no", "fleetd", "plugins_builtin"
+        ),
         "python": platform.python_version(),
         "machine": platform.machine(),
         "cpus": os.cpu_count(),
