@@ -19,7 +19,7 @@ import numpy as np
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.geometry import Pose2D
-from fleetd.core.planning.coarse_distance import distances_to_goals, max_pool
+from fleetd.core.planning.coarse_distance import distance_matrix
 from fleetd.plugins import hookimpl
 
 _DEFAULTS: dict[str, float] = {
@@ -121,21 +121,12 @@ class FrontierStrategy:
 
         Distances come from a coarsened costmap; a robot that reaches no goal there is checked
         again at full resolution, so coarsening never ends exploration early."""
-        planning = view.costmap.planning_cost()
-        coarse = max_pool(planning, self.distance_coarsening)
-        goals_rc = np.array([f.goal_rc for f in frontiers])
-        rows = []
-        for robot in view.robots:
-            source = (robot.pose.x, robot.pose.y)
-            row = distances_to_goals(
-                view.costmap, source, goals_rc, factor=self.distance_coarsening, coarse_cost=coarse
-            )
-            if self.distance_coarsening > 1 and not np.isfinite(row).any():
-                row = distances_to_goals(
-                    view.costmap, source, goals_rc, factor=1, coarse_cost=planning
-                )
-            rows.append(row)
-        return np.array(rows).reshape(len(view.robots), len(frontiers))
+        return distance_matrix(
+            view.costmap,
+            [(robot.pose.x, robot.pose.y) for robot in view.robots],
+            np.array([f.goal_rc for f in frontiers]),
+            factor=self.distance_coarsening,
+        )
 
     def _current_frontiers(
         self, robots: tuple[RobotSnapshot, ...], frontiers: list[Frontier]

@@ -282,8 +282,7 @@ class OverlapMerger:
         observed = np.zeros(spec.shape, dtype=bool)
         for other, placed in others:
             plan = self._plan(other, placed, spec)
-            log_odds[plan.window] += plan.apply(other.log_odds, 0.0)
-            observed[plan.window] |= plan.apply(other.observed, False)
+            plan.add_into(log_odds, observed, other.log_odds, other.observed)
         np.clip(log_odds, self.l_min, self.l_max, out=log_odds)
         return GridMasks.from_log_odds(
             log_odds[window],

@@ -176,6 +176,7 @@ def yield_spot(
     clearance_m: float = 0.45,
     lookahead_m: float = 4.0,
     max_cost: int = 100,
+    search_radius_m: float = 6.0,
 ) -> Pose2D | None:
     """The nearest reachable place for ``yielder`` that is clear of ``keeper`` and its path.
 
@@ -191,6 +192,9 @@ def yield_spot(
         Minimum distance of the spot from the keeper and the first ``lookahead_m`` of its path.
     max_cost : int
         Highest costmap cost of a spot: keeps the waiting robot well away from walls.
+    search_radius_m : float
+        Only spots within this traversable distance of the yielder are considered, m: the
+        search covers a window of the costmap, not the whole map.
 
     Returns
     -------
@@ -201,12 +205,18 @@ def yield_spot(
     row, col = spec.world_to_cell(yielder.x, yielder.y)
     if not spec.contains(row, col):
         return None
-    cost = costmap.planning_cost()
-    field = dijkstra_field(cost, np.array([[int(row), int(col)]]), spec.resolution, 0.0)
+    # a path of length <= search_radius_m stays inside this square
+    half = math.ceil(search_radius_m / spec.resolution) + 1
+    row0, col0 = max(0, int(row) - half), max(0, int(col) - half)
+    cost = costmap.planning_cost()[row0 : int(row) + half + 1, col0 : int(col) + half + 1]
+    source = np.array([[int(row) - row0, int(col) - col0]])
+    field = dijkstra_field(cost, source, spec.resolution, 0.0, max_cost=search_radius_m)
     reach = np.isfinite(field) & (cost <= max_cost)
     rows, cols = np.nonzero(reach)
     if len(rows) == 0:
         return None
+    field = field[rows, cols]
+    rows, cols = rows + row0, cols + col0
     x, y = spec.cell_to_world(rows, cols)
     guarded = np.array([[keeper.x, keeper.y]])
     if len(keeper_path_xy):
@@ -218,7 +228,7 @@ def yield_spot(
         clear &= np.hypot(x - gx, y - gy) >= clearance_m
     if not clear.any():
         return None
-    distances = field[rows[clear], cols[clear]]
+    distances = field[clear]
     best = int(np.argmin(distances))
     if not math.isfinite(distances[best]):
         return None

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 if TYPE_CHECKING:
@@ -254,57 +255,71 @@ def _clip_to_box(
     )
 
 
+@numba.njit(
+    "int64[:](float64[:], float64[:], float64[:], float64[:], int64)",
+    cache=True,
+    nogil=True,
+)
+def _visited_kernel(u0, v0, u1, v1, width):  # pragma: no cover - compiled
+    n = u0.size
+    total = n
+    for i in range(n):
+        total += abs(int(math.floor(u1[i]) - math.floor(u0[i])))
+        total += abs(int(math.floor(v1[i]) - math.floor(v0[i])))
+    out = np.empty(total, dtype=np.int64)
+    for i in range(n):
+        out[i] = np.int64(math.floor(v0[i]) * width + math.floor(u0[i]))
+    at = n
+    # half 0 walks the x lines (along u, across v), half 1 the y lines (along v, across u)
+    for half in range(2):
+        along_stride = 1.0 if half == 0 else float(width)
+        across_stride = float(width) if half == 0 else 1.0
+        for i in range(n):
+            if half == 0:
+                along0, along1, across0, across1 = u0[i], u1[i], v0[i], v1[i]
+            else:
+                along0, along1, across0, across1 = v0[i], v1[i], u0[i], u1[i]
+            cell0 = math.floor(along0)
+            cell_delta = math.floor(along1) - cell0
+            count = int(abs(cell_delta))
+            if count == 0:
+                continue
+            step = 1.0 if cell_delta > 0.0 else -1.0
+            slope = (across1 - across0) / (along1 - along0)
+            rate = step * slope
+            nudge = _CORNER_NUDGE * (1.0 if rate > 0.0 else (-1.0 if rate < 0.0 else 0.0))
+            ahead = 1.0 if step > 0.0 else 0.0
+            offset = across0 + (cell0 + ahead - step - along0) * slope + nudge
+            low = min(math.floor(across0), math.floor(across1))
+            high = max(math.floor(across0), math.floor(across1))
+            along_step = step * along_stride
+            base = cell0 * along_stride
+            for k in range(1, count + 1):
+                across = math.floor(offset + k * rate)
+                across = min(max(across, low), high)
+                out[at] = np.int64(across * across_stride + k * along_step + base)
+                at += 1
+    return out
+
+
 def _visited_flat(
     u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, width: int
 ) -> np.ndarray:
     """Flat indices ``row * width + col`` of every cell each segment visits (with repeats).
 
     Coordinates are in cells (``(x - origin_x) / resolution`` etc.) and must lie inside the
-    grid. Both axes are handled in one ragged pass: each segment contributes one "half" per
-    axis whose grid lines it crosses, and crossing ``k`` (1-based) of a half enters cell
-    ``along0 + k * step`` at row/column ``floor(across at that line)``.
+    grid. Each segment contributes its start cell, then one "half" per axis whose grid lines
+    it crosses: crossing ``k`` (1-based) of a half enters cell ``along0 + k * step`` at
+    row/column ``floor(across at that line)``, computed in closed form (no stepping state),
+    so every crossing is independent of the others.
+
+    Returns
+    -------
+    (M,) int64
+        The start cells of all segments, then the x-line crossings, then the y-line ones.
     """
-    n = u0.size
-    along0 = np.concatenate((u0, v0))
-    along1 = np.concatenate((u1, v1))
-    across0 = np.concatenate((v0, u0))
-    across1 = np.concatenate((v1, u1))
-    along_stride = np.repeat(np.array([1.0, float(width)]), n)
-    across_stride = np.repeat(np.array([float(width), 1.0]), n)
-    cell0 = np.floor(along0)
-    cell_delta = np.floor(along1) - cell0
-    counts = np.abs(cell_delta).astype(np.int64)
-    step = np.sign(cell_delta)
-    run = along1 - along0
-    # Only halves that cross a line use their slope, and those have a non-zero run.
-    slope = np.divide(across1 - across0, run, out=np.zeros_like(run), where=counts > 0)
-    # Crossing k lies on line cell0 + (step > 0) + (k - 1) * step; the across coordinate there
-    # is offset + k * rate. The offset is nudged a hair in the direction of travel so a
-    # crossing exactly through a cell corner takes the cell the beam is in just after it (the
-    # diagonal one) instead of the one it only touches.
-    rate = step * slope
-    offset = across0 + (cell0 + (step > 0) - step - along0) * slope + _CORNER_NUDGE * np.sign(rate)
-    across_cell0 = np.floor(across0)
-    across_cell1 = np.floor(across1)
-    low = np.minimum(across_cell0, across_cell1)
-    high = np.maximum(across_cell0, across_cell1)
-    start_flat = (np.floor(v0) * width + np.floor(u0)).astype(np.int64)
-    total = int(counts.sum())
-    if total == 0:
-        return start_flat
-    k = np.arange(1, total + 1, dtype=np.float64)
-    k -= np.repeat(np.cumsum(counts) - counts, counts)
-    across = np.repeat(offset, counts)
-    across += k * np.repeat(rate, counts)
-    np.floor(across, out=across)
-    # Rounding at a cell corner must not step outside the segment's own row/column range.
-    np.maximum(across, np.repeat(low, counts), out=across)
-    np.minimum(across, np.repeat(high, counts), out=across)
-    across *= np.repeat(across_stride, counts)
-    k *= np.repeat(step * along_stride, counts)
-    across += k
-    across += np.repeat(cell0 * along_stride, counts)
-    return np.concatenate((start_flat, across.astype(np.int64)))
+    as_cells = [np.ascontiguousarray(a, dtype=np.float64) for a in (u0, v0, u1, v1)]
+    return _visited_kernel(*as_cells, int(width))
 
 
 def _local_segments(

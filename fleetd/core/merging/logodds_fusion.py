@@ -67,8 +67,7 @@ def fuse_log_odds(
             cached = (key, plan_warp(robot_map.spec, frames[robot_map.name], spec))
             cache[robot_map.name] = cached
         plan = cached[1]
-        log_odds[plan.window] += plan.apply(robot_map.log_odds, 0.0)
-        observed[plan.window] |= plan.apply(robot_map.observed, False)
+        plan.add_into(log_odds, observed, robot_map.log_odds, robot_map.observed)
     np.clip(log_odds, l_min, l_max, out=log_odds)
     return MergedMap(
         log_odds=log_odds,

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from fleetd.core.grid import GridSpec
+from fleetd.core.parallel import parallel_map, workers
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -38,6 +41,10 @@ def covering_spec(bounds: list[tuple[float, float, float, float]], resolution: f
     return GridSpec(resolution, x_min, y_min, width, height)
 
 
+_TILE = 32
+"""Cells per side of the tiles a warp plan visits its cells in."""
+
+
 @dataclass(frozen=True, slots=True)
 class WarpPlan:
     """Nearest-neighbour resampling of one robot grid onto a window of a shared-frame grid.
@@ -50,23 +57,89 @@ class WarpPlan:
     window : tuple of slice
         Rows and columns of the target grid the source covers.
     target_flat : (n,) int64
-        Flat indices (into the window) of the cells whose centre falls inside the source.
-    source_flat : (n,) int64
+        Flat indices (into the window) of the cells whose centre falls inside the source, in
+        ``32 x 32`` tiles (row-major within and between tiles) for locality.
+    source_flat : (n,) int32
         Flat indices (into the source grid) sampled for those cells.
     shape : tuple of int
         Shape of the window.
+    grid_flat : (n,) int32
+        The same cells as ``target_flat``, as flat indices into the whole target grid.
     """
 
     window: tuple[slice, slice]
     target_flat: np.ndarray
     source_flat: np.ndarray
     shape: tuple[int, int]
+    grid_flat: np.ndarray
 
     def apply(self, source: np.ndarray, fill: float | bool) -> np.ndarray:
         """Return the window's values sampled from ``source``; ``fill`` where it has none."""
         out = np.full(self.shape, fill, dtype=source.dtype)
         out.reshape(-1)[self.target_flat] = source.reshape(-1)[self.source_flat]
         return out
+
+    def add_into(
+        self,
+        log_odds: np.ndarray,
+        observed: np.ndarray,
+        source_log_odds: np.ndarray,
+        source_observed: np.ndarray,
+    ) -> None:
+        """Add a source map's log-odds into a target grid and mark its observed cells there.
+
+        Equivalent to ``log_odds[window] += apply(source_log_odds, 0)`` and
+        ``observed[window] |= apply(source_observed, False)`` in one pass without window-sized
+        temporaries.
+
+        Parameters
+        ----------
+        log_odds : (H, W) float32
+            The target grid's log-odds (C-contiguous), updated in place.
+        observed : (H, W) bool
+            The target grid's observed mask (C-contiguous), updated in place.
+        source_log_odds : (h, w) float32
+            The source map's log-odds.
+        source_observed : (h, w) bool
+            The source map's observed mask.
+        """
+        target_log_odds, target_observed = log_odds.reshape(-1), observed.reshape(-1)
+        source_log_odds = np.ascontiguousarray(source_log_odds, dtype=np.float32).reshape(-1)
+        source_observed = np.ascontiguousarray(source_observed, dtype=np.bool_).reshape(-1)
+
+        def add(part: slice) -> None:
+            _add_observed(
+                target_log_odds,
+                target_observed,
+                self.grid_flat[part],
+                self.source_flat[part],
+                source_log_odds,
+                source_observed,
+            )
+
+        # a plan holds every target cell once, so disjoint parts of it can run in parallel
+        parallel_map(add, _parts(self.grid_flat.size, workers()))
+
+
+def _parts(size: int, count: int) -> list[slice]:
+    """``count`` contiguous slices covering ``range(size)`` (fewer when ``size`` is small)."""
+    count = max(1, min(count, size // 65536))
+    bounds = np.linspace(0, size, count + 1).astype(int)
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
+
+@numba.njit(
+    "void(float32[::1], bool_[::1], int32[::1], int32[::1], float32[::1], bool_[::1])",
+    cache=True,
+    nogil=True,
+)
+def _add_observed(log_odds, observed, grid_flat, source_flat, source_log_odds, source_observed):
+    # branch-free: an unobserved source cell holds log-odds 0 and adds nothing
+    for i in range(grid_flat.size):
+        source = source_flat[i]
+        target = grid_flat[i]
+        log_odds[target] += source_log_odds[source]
+        observed[target] |= source_observed[source]
 
 
 def plan_warp(source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec) -> WarpPlan:
@@ -99,7 +172,20 @@ def plan_warp(source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec) -> Wa
     inside = source_spec.contains(source_rows, source_cols).reshape(-1)
     target_flat = np.flatnonzero(inside)
     source_flat = (source_rows.reshape(-1) * source_spec.width + source_cols.reshape(-1))[inside]
-    return WarpPlan(window, target_flat, source_flat, shape)
+    grid_rows, grid_cols = np.divmod(target_flat, max(shape[1], 1))
+    grid_flat = (grid_rows + row0) * target_spec.width + (grid_cols + col0)
+    # Visit the cells tile by tile: under a rotation, a target row reads a slanted line of
+    # the source, one cache line per cell; inside a small tile both sides stay in cache.
+    tiles_per_row = -(-max(shape[1], 1) // _TILE)
+    order = np.argsort((grid_rows // _TILE) * tiles_per_row + grid_cols // _TILE, kind="stable")
+    target_flat, source_flat, grid_flat = target_flat[order], source_flat[order], grid_flat[order]
+    return WarpPlan(
+        window,
+        target_flat,
+        np.ascontiguousarray(source_flat, dtype=np.int32),
+        shape,
+        np.ascontiguousarray(grid_flat, dtype=np.int32),
+    )
 
 
 def warp_into(

@@ -14,10 +14,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE
+from fleetd.core.parallel import parallel_map
 from fleetd.core.planning.gridsearch import dijkstra_field
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
+
+
+_NEIGHBOURHOOD = np.array([(d_row, d_col) for d_row in (-1, 0, 1) for d_col in (-1, 0, 1)])
 
 
 def max_pool(cost: np.ndarray, factor: int) -> np.ndarray:
@@ -75,9 +79,14 @@ def distances_to_goals(
         return distances
     coarse = max_pool(costmap.planning_cost(), factor) if coarse_cost is None else coarse_cost
     step = spec.resolution * factor
-    field = dijkstra_field(coarse, np.array([[row // factor, col // factor]]), step, 0.0)
+    goal_blocks = goals_rc // factor
+    # every goal block and its 8 neighbours (the fallback below) must be final
+    neighbourhoods = (goal_blocks[:, None, :] + _NEIGHBOURHOOD[None, :, :]).reshape(-1, 2)
+    field = dijkstra_field(
+        coarse, np.array([[row // factor, col // factor]]), step, 0.0, targets_rc=neighbourhoods
+    )
     padded = np.pad(field, 1, constant_values=np.inf)
-    goal_rows, goal_cols = goals_rc[:, 0] // factor + 1, goals_rc[:, 1] // factor + 1
+    goal_rows, goal_cols = goal_blocks[:, 0] + 1, goal_blocks[:, 1] + 1
     direct = padded[goal_rows, goal_cols]
     around = np.full(len(goals_rc), np.inf)
     for d_row in (-1, 0, 1):
@@ -87,3 +96,50 @@ def distances_to_goals(
     blocked = coarse[goal_rows - 1, goal_cols - 1] >= INSCRIBED_INFLATED_OBSTACLE
     distances[:] = np.where(blocked, around + step, direct)
     return distances
+
+
+def distance_matrix(
+    costmap: Costmap,
+    sources_xy: list[tuple[float, float]],
+    goals_rc: np.ndarray,
+    *,
+    factor: int = 2,
+) -> np.ndarray:
+    """Geodesic distance (m) from each of many points to many goal cells, fields in parallel.
+
+    Each row is :func:`distances_to_goals` on one shared coarse cost grid; a source that reaches
+    no goal on the coarse grid (a narrow gap the max-pooling closed) is computed again at full
+    resolution, so coarsening never hides every goal from a robot.
+
+    Parameters
+    ----------
+    costmap : Costmap
+        The full-resolution costmap.
+    sources_xy : list of (float, float)
+        Start points, m.
+    goals_rc : (G, 2) int
+        Goal cells of ``costmap``.
+    factor : int
+        Coarsening factor (1 = exact).
+
+    Returns
+    -------
+    (len(sources_xy), G) float64
+        Distance in metres, ``inf`` where unreachable.
+    """
+    goals_rc = np.asarray(goals_rc, dtype=np.int64).reshape(-1, 2)
+    planning = costmap.planning_cost()
+    coarse = max_pool(planning, factor)
+
+    def row(source_xy: tuple[float, float]) -> np.ndarray:
+        distances = distances_to_goals(
+            costmap, source_xy, goals_rc, factor=factor, coarse_cost=coarse
+        )
+        if factor > 1 and not np.isfinite(distances).any():
+            distances = distances_to_goals(
+                costmap, source_xy, goals_rc, factor=1, coarse_cost=planning
+            )
+        return distances
+
+    rows = parallel_map(row, sources_xy)
+    return np.array(rows, dtype=np.float64).reshape(len(sources_xy), len(goals_rc))

@@ -372,7 +372,7 @@ def astar(
 
 
 @numba.njit(cache=True, nogil=True)
-def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, dist):
+def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, targets, dist):
     n_cells = cost.size
     height = n_cells // width
     state = np.zeros(n_cells, dtype=np.uint8)
@@ -383,6 +383,13 @@ def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, dist):
     offsets = _offsets(width)
     steps = _step_lengths()
     ok = np.zeros(8, dtype=np.bool_)
+    # with targets given, stop once every one of them is final
+    is_target = np.zeros(n_cells if len(targets) else 0, dtype=np.bool_)
+    pending = 0
+    for target in targets:
+        if not is_target[target]:
+            is_target[target] = True
+            pending += 1
     size = 0
     for source in sources:
         if state[source] == _UNSEEN:
@@ -396,6 +403,10 @@ def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, dist):
         node = heap_node[0]
         size = _pop(heap_key, heap_tie, heap_node, pos, size)
         state[node] = _CLOSED
+        if pending and is_target[node]:
+            pending -= 1
+            if pending == 0:
+                break
         row = node // width
         _valid_moves(passable, node, row, node - row * width, height, width, ok)
         for k in range(8):
@@ -416,9 +427,97 @@ def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, dist):
                 state[nb] = _OPEN
                 dist[nb] = d_new
                 size = _push(heap_key, heap_tie, heap_node, pos, size, d_new, 0.0, nb)
-    # Cells still open lie beyond max_cost: report them unreachable, not half-finished.
+    # Cells still open lie beyond max_cost (or past the last target): report them unreachable,
+    # not half-finished.
     for i in range(size):
         dist[heap_node[i]] = np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _make_room(nodes, dists, heads, tails):
+    """Room at the end of both FIFO queues (rows of ``nodes``/``dists``): slide or grow."""
+    live = max(tails[0] - heads[0], tails[1] - heads[1])
+    capacity = nodes.shape[1] if 2 * live <= nodes.shape[1] else 2 * nodes.shape[1]
+    moved_nodes = np.empty((2, capacity), dtype=nodes.dtype)
+    moved_dists = np.empty((2, capacity), dtype=dists.dtype)
+    for q in range(2):
+        count = tails[q] - heads[q]
+        moved_nodes[q, :count] = nodes[q, heads[q] : tails[q]]
+        moved_dists[q, :count] = dists[q, heads[q] : tails[q]]
+        heads[q], tails[q] = 0, count
+    return moved_nodes, moved_dists
+
+
+@numba.njit(cache=True, nogil=True)
+def _geodesic_kernel(passable, width, sources, resolution, max_cost, targets, dist):
+    """Dijkstra for ``cost_weight = 0``, where a move costs ``resolution`` or ``sqrt(2)`` times it.
+
+    With two step lengths, two FIFO queues replace the heap: cells leave the search in
+    non-decreasing distance, so the entries each queue receives (distance + its step) arrive
+    in non-decreasing order, and the smaller of the two queue heads is always the global
+    minimum. Superseded entries are skipped when popped.
+    """
+    n_cells = passable.size
+    height = n_cells // width
+    closed = np.zeros(n_cells, dtype=np.bool_)
+    capacity = max(64, n_cells // 4, 2 * len(sources))
+    nodes = np.empty((2, capacity), dtype=np.int32)  # row 0 straight moves, row 1 diagonal
+    dists = np.empty((2, capacity), dtype=np.float64)
+    heads = np.zeros(2, dtype=np.int64)
+    tails = np.zeros(2, dtype=np.int64)
+    offsets = _offsets(width)
+    steps = _step_lengths() * resolution
+    ok = np.zeros(8, dtype=np.bool_)
+    is_target = np.zeros(n_cells if len(targets) else 0, dtype=np.bool_)
+    pending = 0
+    for target in targets:
+        if not is_target[target]:
+            is_target[target] = True
+            pending += 1
+    for source in sources:
+        if dist[source] > 0.0:
+            dist[source] = 0.0
+            nodes[0, tails[0]] = source
+            dists[0, tails[0]] = 0.0
+            tails[0] += 1
+    while heads[0] < tails[0] or heads[1] < tails[1]:
+        q = 0
+        if heads[0] == tails[0] or (
+            heads[1] < tails[1] and dists[1, heads[1]] < dists[0, heads[0]]
+        ):
+            q = 1
+        node = nodes[q, heads[q]]
+        d_node = dists[q, heads[q]]
+        heads[q] += 1
+        if closed[node] or d_node > dist[node]:
+            continue
+        if d_node > max_cost:
+            break
+        closed[node] = True
+        if pending and is_target[node]:
+            pending -= 1
+            if pending == 0:
+                break
+        row = node // width
+        _valid_moves(passable, node, row, node - row * width, height, width, ok)
+        for k in range(8):
+            if not ok[k]:
+                continue
+            nb = node + offsets[k]
+            d_new = d_node + steps[k]
+            if closed[nb] or d_new >= dist[nb]:
+                continue
+            dist[nb] = d_new
+            q = 0 if k < 4 else 1
+            if tails[q] == nodes.shape[1]:
+                nodes, dists = _make_room(nodes, dists, heads, tails)
+            nodes[q, tails[q]] = nb
+            dists[q, tails[q]] = d_new
+            tails[q] += 1
+    # cells not final lie beyond max_cost or the last target: unreachable, not half-finished
+    for i in range(n_cells):
+        if not closed[i]:
+            dist[i] = np.inf
 
 
 def dijkstra_field(
@@ -427,6 +526,7 @@ def dijkstra_field(
     resolution: float,
     cost_weight: float,
     max_cost: float = math.inf,
+    targets_rc: np.ndarray | None = None,
 ) -> np.ndarray:
     """Multi-source traversal cost from the nearest source to every cell.
 
@@ -442,12 +542,16 @@ def dijkstra_field(
         Weight of cell cost (>= 0); with 0 the field is geodesic metres over passable cells.
     max_cost : float
         Stop once every cell within this cost is final; farther cells are ``inf``.
+    targets_rc : (T, 2) int, optional
+        ``(row, col)`` cells the caller needs: the search stops as soon as all of them are
+        final, and cells costlier than the last of them are ``inf``. Cells outside the grid
+        are ignored.
 
     Returns
     -------
     (H, W) float64
         Cost (model units) of the cheapest path from any source; 0 at sources, ``inf`` where
-        unreachable or beyond ``max_cost``.
+        unreachable, beyond ``max_cost`` or beyond the farthest target.
     """
     cost = _as_cost_grid(cost)
     sources = np.asarray(sources_rc)
@@ -472,10 +576,28 @@ def dijkstra_field(
     flat_sources = (sources[:, 0].astype(np.int64) * cost.shape[1] + sources[:, 1]).astype(np.int32)
     cost_flat = cost.ravel()
     dist = np.full(cost.size, np.inf)
-    _dijkstra_kernel(
-        cost_flat, cost_flat < _IMPASSABLE, cost.shape[1], flat_sources, lut, float(max_cost), dist
-    )
+    targets = _flat_cells_inside(targets_rc, cost.shape)
+    passable = cost_flat < _IMPASSABLE
+    if cost_weight == 0.0:
+        _geodesic_kernel(
+            passable, cost.shape[1], flat_sources, float(resolution), float(max_cost), targets,
+            dist,
+        )  # fmt: skip
+    else:
+        _dijkstra_kernel(
+            cost_flat, passable, cost.shape[1], flat_sources, lut, float(max_cost), targets, dist
+        )
     return dist.reshape(cost.shape)
+
+
+def _flat_cells_inside(cells_rc: np.ndarray | None, shape: tuple[int, int]) -> np.ndarray:
+    """``(K,) int32`` flat indices of the ``(row, col)`` cells that lie inside ``shape``."""
+    if cells_rc is None:
+        return np.zeros(0, dtype=np.int32)
+    cells = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2)
+    rows, cols = cells[:, 0], cells[:, 1]
+    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+    return (rows[inside] * shape[1] + cols[inside]).astype(np.int32)
 
 
 # --------------------------------------------------------------------------- descent
@@ -669,6 +791,7 @@ def warm_up() -> float:
     cost[1, 1:3] = INSCRIBED_INFLATED_OBSTACLE
     astar(cost, (0, 0), (3, 3), 0.05, 1.0)
     field = dijkstra_field(cost, np.array([[0, 0]]), 0.05, 1.0)
+    dijkstra_field(cost, np.array([[0, 0]]), 0.05, 0.0)
     descend_field(field, (3, 3), cost)
     elapsed = time.perf_counter() - t0
     logger.info("grid-search kernels ready in %.3f s (numba compile or cache load)", elapsed)

@@ -131,7 +131,7 @@ def test_costmap_is_cached_read_only_and_refreshed_on_updates() -> None:
 def test_core_modules_import_without_daemon_or_gui_dependencies() -> None:
     code = (
         "import sys, fleetd.core.costmap.layered, fleetd.core.mapping\n"
-        "bad = [m for m in ('pybullet', 'ompl', 'pluggy', 'textual', 'aiosqlite', 'numba')"
+        "bad = [m for m in ('pybullet', 'ompl', 'pluggy', 'textual', 'aiosqlite')"
         " if m in sys.modules]\n"
         "print(','.join(bad))\n"
     )

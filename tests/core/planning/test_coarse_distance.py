@@ -7,7 +7,7 @@ import pytest
 
 from fleetd.core.costmap.values import LETHAL_OBSTACLE, Costmap
 from fleetd.core.grid import GridSpec
-from fleetd.core.planning.coarse_distance import distances_to_goals, max_pool
+from fleetd.core.planning.coarse_distance import distance_matrix, distances_to_goals, max_pool
 from fleetd.core.planning.gridsearch import dijkstra_field
 
 SPEC = GridSpec(0.05, 0.0, 0.0, 120, 80)
@@ -58,3 +58,23 @@ def test_a_closed_wall_makes_goals_unreachable_and_off_map_sources_give_inf():
     assert np.isinf(distances[1])
     assert np.isinf(distances_to_goals(costmap, (-5.0, 0.0), goals)).all()
     assert distances_to_goals(costmap, (1.0, 2.0), np.zeros((0, 2))).shape == (0,)
+
+
+def test_distance_matrix_rows_match_single_queries_and_fall_back_to_full_resolution():
+    cost = np.zeros(SPEC.shape, dtype=np.uint8)
+    cost[:, 59:62] = LETHAL_OBSTACLE
+    cost[40, 59:62] = 0  # a one-cell gap: exact at 0.05 m, closed by 3x3 max-pooling
+    costmap = Costmap(cost, SPEC)
+    goals = np.array([[10, 10], [70, 30], [40, 20]])  # all left of the wall
+    sources = [(0.5, 0.5), (1.5, 3.0), (5.5, 2.0), (-1.0, 0.0)]
+    matrix = distance_matrix(costmap, sources, goals, factor=3)
+    assert matrix.shape == (4, 3)
+    for source, row in zip(sources[:2], matrix[:2], strict=True):
+        np.testing.assert_array_equal(row, distances_to_goals(costmap, source, goals, factor=3))
+    # the robot behind the gap reaches nothing on the coarse grid, so its row is exact
+    exact = distances_to_goals(costmap, sources[2], goals, factor=1)
+    assert np.isinf(distances_to_goals(costmap, sources[2], goals, factor=3)).all()
+    assert np.isfinite(exact).all()
+    np.testing.assert_array_equal(matrix[2], exact)
+    assert np.isinf(matrix[3]).all()  # off the map
+    assert distance_matrix(costmap, [], goals).shape == (0, 3)

@@ -142,6 +142,23 @@ def test_dijkstra_field_matches_csgraph_at_every_cell() -> None:
         assert np.all(field[sources[:, 0], sources[:, 1]] == 0.0)
 
 
+def test_geodesic_field_from_many_sources_matches_csgraph() -> None:
+    # more sources than the two-queue kernel's initial queue holds: its queues must grow
+    rng = np.random.default_rng(13)
+    cost = random_grid(rng)
+    height, width = cost.shape
+    sources = np.argwhere(rng.random(cost.shape) < 0.7)
+    reference = dijkstra(
+        reference_graph(cost, 0.05, 0.0),
+        indices=sources[:, 0] * width + sources[:, 1],
+        min_only=True,
+    ).reshape(height, width)
+    field = dijkstra_field(cost, sources, 0.05, 0.0)
+    np.testing.assert_array_equal(np.isinf(field), np.isinf(reference))
+    finite = np.isfinite(reference)
+    np.testing.assert_allclose(field[finite], reference[finite], rtol=1e-9, atol=1e-12)
+
+
 def test_dijkstra_field_with_zero_weight_is_geodesic_metres() -> None:
     cost = np.full((30, 40), 200, dtype=np.uint8)
     field = dijkstra_field(cost, np.array([[0, 0]]), 0.1, 0.0)
@@ -151,14 +168,39 @@ def test_dijkstra_field_with_zero_weight_is_geodesic_metres() -> None:
     np.testing.assert_allclose(field, octile, rtol=1e-12)
 
 
-def test_dijkstra_field_max_cost_truncates_to_inf() -> None:
+@pytest.mark.parametrize("cost_weight", [0.0, 2.0])  # the two-queue and the heap kernel
+def test_dijkstra_field_max_cost_truncates_to_inf(cost_weight: float) -> None:
     rng = np.random.default_rng(3)
     cost = random_grid(rng)
     sources = np.argwhere(cost < 253)[:2]
-    full = dijkstra_field(cost, sources, 0.05, 2.0)
+    full = dijkstra_field(cost, sources, 0.05, cost_weight)
     limit = float(np.nanmedian(np.where(np.isfinite(full), full, np.nan)))
-    truncated = dijkstra_field(cost, sources, 0.05, 2.0, max_cost=limit)
+    truncated = dijkstra_field(cost, sources, 0.05, cost_weight, max_cost=limit)
     np.testing.assert_array_equal(truncated, np.where(full <= limit, full, np.inf))
+
+
+@pytest.mark.parametrize("cost_weight", [0.0, 1.0])
+def test_dijkstra_field_with_targets_stops_once_they_are_final(cost_weight: float) -> None:
+    rng = np.random.default_rng(5)
+    cost = random_grid(rng)
+    free = np.argwhere(cost < 253)
+    sources = free[:1]
+    full = dijkstra_field(cost, sources, 0.05, cost_weight)
+    reachable = free[np.isfinite(full[free[:, 0], free[:, 1]])]
+    targets = reachable[rng.choice(len(reachable), 5, replace=False)]
+    outside = np.array([[-1, 0], [0, cost.shape[1]]])
+    field = dijkstra_field(
+        cost, sources, 0.05, cost_weight, targets_rc=np.vstack((targets, outside))
+    )
+    # the targets and everything cheaper than the farthest of them are exact ...
+    np.testing.assert_array_equal(field[targets[:, 0], targets[:, 1]], full[tuple(targets.T)])
+    farthest = full[tuple(targets.T)].max()
+    nearer = full < farthest
+    np.testing.assert_array_equal(field[nearer], full[nearer])
+    # ... and the search did stop: some reachable cells farther away were never finalised
+    beyond = np.isfinite(full) & (full > farthest)
+    assert beyond.any() and np.isinf(field[beyond]).any()
+    assert np.all(np.isinf(field[beyond]) | (field[beyond] == full[beyond]))
 
 
 def test_descend_field_gives_valid_path_with_the_field_cost() -> None:
