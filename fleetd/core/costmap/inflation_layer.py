@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -66,6 +67,75 @@ def bounded_squared_distance(seeds: np.ndarray, radius_cells: int) -> np.ndarray
         np.add(squared_row[offset:], offset_sq, out=candidate[:rows])
         np.minimum(squared[:rows], candidate[:rows], out=squared[:rows])
     return squared
+
+
+@numba.njit(cache=True, nogil=True)
+def _stamp_kernel(seeds, radius_cells, table):  # pragma: no cover - compiled
+    height, width = seeds.shape
+    out = np.zeros((height, width), dtype=np.uint8)
+    top = table[0]
+    for row in range(height):
+        for col in range(width):
+            if not seeds[row, col]:
+                continue
+            out[row, col] = top
+            # the nearest seed of a cell outside the seeds has a non-seed 4-neighbour: a seed
+            # surrounded by seeds is never nearest and need not be stamped
+            if (
+                row > 0
+                and seeds[row - 1, col]
+                and row + 1 < height
+                and seeds[row + 1, col]
+                and col > 0
+                and seeds[row, col - 1]
+                and col + 1 < width
+                and seeds[row, col + 1]
+            ):
+                continue
+            for d_row in range(-radius_cells, radius_cells + 1):
+                r = row + d_row
+                if r < 0 or r >= height:
+                    continue
+                for d_col in range(-radius_cells, radius_cells + 1):
+                    c = col + d_col
+                    if c < 0 or c >= width:
+                        continue
+                    value = table[d_row * d_row + d_col * d_col]
+                    if value > out[r, c]:
+                        out[r, c] = value
+    return out
+
+
+def stamp_inflation(seeds: np.ndarray, radius_cells: int, table: np.ndarray) -> np.ndarray:
+    """Inflation costs by stamping a disk of costs around every seed on the seeds' edge.
+
+    For sparse seeds (local obstacle marks, other robots) this beats a distance transform over
+    the whole window. ``table`` must not increase with distance (Nav2's cost function does
+    not), so the highest stamp a cell gets is the cost at its nearest seed: the result equals
+    ``table[bounded_squared_distance(seeds, radius_cells)]``.
+
+    Parameters
+    ----------
+    seeds : (H, W) bool
+        Lethal cells.
+    radius_cells : int
+        Stamp radius, cells (the inflation radius).
+    table : (>= 2 * radius_cells**2 + 1,) uint8
+        Cost for every squared cell distance.
+
+    Returns
+    -------
+    (H, W) uint8
+    """
+    return _stamp_kernel(
+        np.ascontiguousarray(seeds, dtype=np.bool_),
+        int(radius_cells),
+        np.ascontiguousarray(table, dtype=np.uint8),
+    )
+
+
+_STAMP_MAX_SEED_FRACTION = 0.02
+"""Below this fraction of seed cells, stamping is faster than the distance transform."""
 
 
 class InflationLayer:
@@ -178,6 +248,8 @@ class InflationLayer:
             squared = np.rint(np.square(distance_cells))
             np.minimum(squared, table.size - 1, out=squared)
             return np.take(table, squared.astype(np.intp))
+        if np.count_nonzero(seeds) <= _STAMP_MAX_SEED_FRACTION * seeds.size:
+            return stamp_inflation(seeds, radius_cells, table)
         return np.take(table, bounded_squared_distance(seeds, radius_cells))
 
     def inflate(self, master: np.ndarray, resolution: float) -> np.ndarray:

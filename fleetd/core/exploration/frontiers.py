@@ -9,6 +9,7 @@ from scipy import ndimage
 
 from fleetd.core.exploration.occupancy import known_free, unknown
 from fleetd.core.grid import GridSpec
+from fleetd.core.morphology import dilate_square, erode_square
 
 _EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 # Unknown space thinner than this square is the unobserved inside of a wall or scan noise, not
@@ -60,19 +61,15 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     -------
     (H, W) bool
     """
-    # square erosion/dilation as separable minimum/maximum filters: exact and much faster
-    unknown_cells = unknown(occupancy).view(np.uint8)
-    # beyond the grid's edge lies space nobody has seen: unknown (cval=1), so free cells on
-    # the edge of a map that has not grown yet are frontiers too
-    open_unknown = ndimage.maximum_filter(
-        ndimage.minimum_filter(unknown_cells, size=_OPENING_CELLS, mode="constant", cval=1),
-        size=_OPENING_CELLS,
-        mode="constant",
-        cval=1,
+    unknown_cells = unknown(occupancy)
+    # beyond the grid's edge lies space nobody has seen: unknown, so free cells on the edge of
+    # a map that has not grown yet are frontiers too
+    open_unknown = dilate_square(
+        erode_square(unknown_cells, _OPENING_CELLS, outside=True), _OPENING_CELLS, outside=True
     )
     open_unknown &= unknown_cells  # an opening never adds cells (the border trick would)
-    near_unknown = ndimage.maximum_filter(open_unknown, size=3, mode="constant", cval=1)
-    return known_free(occupancy) & near_unknown.astype(bool)
+    near_unknown = dilate_square(open_unknown, 3, outside=True)
+    return known_free(occupancy) & near_unknown
 
 
 def cluster_frontiers(mask: np.ndarray) -> tuple[np.ndarray, int]:
@@ -89,7 +86,7 @@ def cluster_frontiers(mask: np.ndarray) -> tuple[np.ndarray, int]:
     count : int
         Number of clusters.
     """
-    bridged = ndimage.binary_dilation(mask, structure=_EIGHT_CONNECTED)
+    bridged = dilate_square(mask, 3)
     labels, count = ndimage.label(bridged, structure=_EIGHT_CONNECTED)
     labels[~mask] = 0
     return labels, count

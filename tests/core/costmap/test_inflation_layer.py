@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from fleetd.core.costmap.inflation_layer import InflationLayer, bounded_squared_distance
+from fleetd.core.costmap.inflation_layer import (
+    InflationLayer,
+    bounded_squared_distance,
+    stamp_inflation,
+)
 from fleetd.core.costmap.static_layer import CostmapError
 from fleetd.core.costmap.values import (
     FREE_SPACE,
@@ -124,6 +128,20 @@ def test_bounded_and_edt_methods_agree_on_a_map() -> None:
         fast = InflationLayer(**kwargs).inflate(master, RES)
         reference = InflationLayer(method="edt", **kwargs).inflate(master, RES)
         np.testing.assert_array_equal(fast, reference)
+
+
+@pytest.mark.parametrize("density", [0.0005, 0.005, 0.05, 0.5])
+def test_stamping_edge_seeds_equals_the_distance_transform(density: float) -> None:
+    rng = np.random.default_rng(int(density * 1e4))
+    layer = InflationLayer(0.105, 0.55, 3.0)
+    radius_cells, table = layer._radius_and_table(RES)
+    for shape in ((1, 1), (5, 300), (90, 130)):
+        seeds = rng.random(shape) < density
+        seeds[shape[0] // 3 : shape[0] // 2, 2:-2] = True  # a thick wall: interior seeds
+        seeds.flat[rng.integers(seeds.size)] = True  # the transform needs one seed at least
+        exact = np.rint(ndimage.distance_transform_edt(~seeds) ** 2).astype(int)
+        expected = table[np.minimum(exact, table.size - 1)]
+        np.testing.assert_array_equal(stamp_inflation(seeds, radius_cells, table), expected)
 
 
 def test_invalid_parameters_are_rejected() -> None:
