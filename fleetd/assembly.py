@@ -20,6 +20,7 @@ from fleetd.core.grid import GridSpec
 from fleetd.core.localization.pose_source import make_pose_source
 from fleetd.core.mapping.logodds_map import LogOddsMap
 from fleetd.core.metrics.coverage import CoverageReference
+from fleetd.core.navigation.collision_monitor import CollisionMonitorSettings
 from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
 from fleetd.core.planning.gridsearch import warm_up
@@ -193,6 +194,19 @@ def build_agent(
         costmap=build_robot_costmap(config),
         body_radius_m=config.robots.radius_m + 0.05,
         navigator=build_navigator(config, plugins),
+        collision_monitor=build_collision_monitor(config),
+    )
+
+
+def build_collision_monitor(config: FleetConfig) -> CollisionMonitorSettings | None:
+    """The collision monitor's settings, or None when ``navigation.collision_monitor`` is off."""
+    navigation = config.navigation
+    if not navigation.collision_monitor:
+        return None
+    return CollisionMonitorSettings(
+        footprint_radius_m=config.robots.radius_m,
+        margin_m=navigation.collision_margin_m,
+        time_before_collision_s=navigation.collision_time_s,
     )
 
 

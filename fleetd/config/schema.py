@@ -175,6 +175,15 @@ class NavigationConfig:
         0.1, "distance the robot must travel to count as progress, m", min=0.0, max=10.0
     )
     max_replans: int = setting(8, "replans before a goal is abandoned", min=0, max=1000)
+    collision_monitor: bool = setting(
+        True, "slow commands that would bring the body too close to a laser return"
+    )
+    collision_margin_m: float = setting(
+        0.05, "clearance the collision monitor keeps between body and returns, m", min=0.0, max=1.0
+    )
+    collision_time_s: float = setting(
+        1.0, "the monitor keeps a predicted contact at least this far ahead, s", min=0.1, max=10.0
+    )
 
 
 @dataclass(frozen=True, slots=True)

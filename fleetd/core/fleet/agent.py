@@ -9,6 +9,11 @@ import numpy as np
 
 from fleetd.core.geometry import Pose2D
 from fleetd.core.merging.maps import RobotMap
+from fleetd.core.navigation.collision_monitor import (
+    CollisionMonitorSettings,
+    limit_twist,
+    points_in_body_frame,
+)
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.fleet_costmap import RobotCostmap
@@ -85,6 +90,8 @@ class RobotAgent:
         Its NavigateToPose executor.
     body_radius_m : float
         Returns this close to another robot's centre are that robot, m.
+    collision_monitor : CollisionMonitorSettings or None
+        Slow every command that would bring the body too close to a laser return (None: off).
     """
 
     name: str
@@ -95,6 +102,7 @@ class RobotAgent:
     costmap: RobotCostmap
     navigator: Navigator
     body_radius_m: float = 0.16
+    collision_monitor: CollisionMonitorSettings | None = None
     frame_in_shared: Pose2D | None = None
     map_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
     last_scan_stamp_s: float = -1.0
@@ -104,6 +112,7 @@ class RobotAgent:
     static_costmap: Costmap | None = None
     _costmap_snapshot: Costmap | None = None
     solo: SoloExploration | None = None
+    _scan_points_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def __post_init__(self) -> None:
         if self.known_start and self.frame_in_shared is None:
@@ -174,6 +183,7 @@ class RobotAgent:
 
     def _integrate(self, scan: LaserScan, others_xy: list[tuple[float, float]]) -> None:
         self.last_scan_stamp_s = scan.stamp_s
+        self._scan_points_map = scan.endpoints(self.map_pose)  # every return, robots included
         pose = self.working_pose
         ranges = scan.ranges
         if self.merged:
@@ -191,6 +201,17 @@ class RobotAgent:
             stamp_s=scan.stamp_s,
             static=self.static_costmap,
         )
+
+    def guard(self, linear: float, angular: float) -> tuple[float, float]:
+        """A command as the wheels may take it: slowed by the collision monitor when on.
+
+        The latest scan's returns are carried to the current pose (they were kept in the map
+        frame), so the robot's own motion since the sweep is accounted for.
+        """
+        if self.collision_monitor is None:
+            return linear, angular
+        points = points_in_body_frame(self._scan_points_map, self.map_pose)
+        return limit_twist(linear, angular, points, self.collision_monitor)
 
     def robot_map(self) -> RobotMap:
         """The robot's map as mergers receive it."""

@@ -363,7 +363,7 @@ class ExplorationMission:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
                 continue
             linear, angular = agent.navigator.update(now, agent.working_pose, costmap, self._dt)
-            self.backend.command_velocity(agent.name, linear, angular)
+            self.backend.command_velocity(agent.name, *agent.guard(linear, angular))
 
     def _sample_coverage(self, now: float) -> None:
         self._last_coverage_s = now

@@ -266,8 +266,23 @@ class PyBulletSim:
                 touching.add(pair)
             if contact[8] <= _RELEASE_M:
                 near.add(pair)
-        self._collisions += len(touching - self._touching)
+        started = touching - self._touching
+        self._collisions += len(started)
+        for pair in sorted(started):
+            logger.info(
+                "collision at sim time %.2f s: %s touched %s",
+                self.time_s,
+                self._body_name(pair[0]),
+                self._body_name(pair[1]),
+            )
         self._touching = touching | (self._touching & near)
+
+    def _body_name(self, body: int) -> str:
+        """A robot's name, or ``"a wall"`` for any other body."""
+        for name, robot in self._robots.items():
+            if robot.body == body:
+                return name
+        return "a wall"
 
     def _sweep_lidar(self) -> None:
         if not self._robots:
