@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fleetd.core.allocation.protocol import Assignment
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.geometry import Pose2D
@@ -32,6 +33,7 @@ _DEFAULTS: dict[str, float] = {
     "claim_radius_m": 2.5,
     "claim_discount": 0.8,
     "distance_coarsening": 3,
+    "max_frontier_length_m": 4.0,
 }
 
 
@@ -60,11 +62,16 @@ class FrontierStrategy:
         self.claim_radius_m = float(settings["claim_radius_m"])
         self.claim_discount = float(settings["claim_discount"])
         self.distance_coarsening = max(1, int(settings["distance_coarsening"]))
+        self.max_frontier_length_m = float(settings["max_frontier_length_m"]) or math.inf
 
     def decide(self, view: ExplorationView) -> ExplorationDecision:
         """Detect frontiers and (re)assign every robot to one."""
         found = detect_frontiers(
-            view.occupancy, view.spec, view.costmap.passable(), min_cells=self.min_frontier_cells
+            view.occupancy,
+            view.spec,
+            view.costmap.passable(),
+            min_cells=self.min_frontier_cells,
+            max_length_m=self.max_frontier_length_m,
         )
         goals_xy = np.array([f.goal_xy for f in found]).reshape(-1, 2)
         blocked = view.blacklist.blocked(goals_xy, view.now_s)
@@ -95,7 +102,7 @@ class FrontierStrategy:
 
         goals: dict[str, Pose2D] = {}
         assigned: set[str] = set()
-        for assignment in view.allocator.assign(cost):
+        for assignment in self._assign(view, cost, frontiers):
             robot = view.robots[assignment.robot]
             frontier = frontiers[assignment.target]
             assigned.add(robot.name)
@@ -115,6 +122,35 @@ class FrontierStrategy:
             candidates=len(frontiers),
             candidate_points=points,
         )
+
+    def _assign(
+        self, view: ExplorationView, cost: np.ndarray, frontiers: list[Frontier]
+    ) -> list[Assignment]:
+        """The allocator's assignment; robots an exclusive one left out get a second round.
+
+        With more robots than frontiers an exclusive allocator leaves robots idle; each of them
+        is better off heading for the unexplored side of a frontier another robot has than
+        waiting. The second round runs the allocator again for those robots alone, on costs
+        where the taken frontiers have lost ``claim_discount`` of their gain.
+        """
+        first = view.allocator.assign(cost)
+        if not getattr(view.allocator, "exclusive", True):
+            return first
+        placed = {assignment.robot for assignment in first}
+        left = [
+            row for row in range(len(cost)) if row not in placed and np.isfinite(cost[row]).any()
+        ]
+        if not left:
+            return first
+        taken = sorted({assignment.target for assignment in first})
+        again = cost[left].copy()
+        gains = np.array([frontiers[t].size_cells for t in taken]) * view.spec.resolution
+        again[:, taken] += self.gain_weight * self.claim_discount * gains
+        second = [
+            Assignment(left[a.robot], a.target, float(cost[left[a.robot], a.target]))
+            for a in view.allocator.assign(again)
+        ]
+        return first + second
 
     def _distance_matrix(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
         """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable.

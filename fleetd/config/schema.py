@@ -100,7 +100,12 @@ class CostmapConfig:
     """[costmap]: Nav2-style obstacle and inflation layers."""
 
     inscribed_radius_m: float = setting(
-        0.105, "radius inside which cost is INSCRIBED (253), m", min=0.0, max=5.0
+        0.14,
+        "radius inside which cost is INSCRIBED (253), m: the robot's 0.105 m plus half a 0.05 m"
+        " cell (an obstacle cell's centre lies up to half a cell behind the surface) and 0.01 m"
+        " padding",
+        min=0.0,
+        max=5.0,
     )
     inflation_radius_m: float = setting(
         0.55, "distance from obstacles beyond which cost is 0, m", min=0.0, max=10.0

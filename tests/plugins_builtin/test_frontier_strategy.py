@@ -67,13 +67,40 @@ def test_a_robot_keeps_its_frontier_unless_another_is_clearly_better():
     assert strategy.decide(view_of(occupancy, [robot])).goals["a"].x > 6.8
 
 
-def test_more_robots_than_frontiers_leaves_the_rest_idle():
+def test_more_robots_than_frontiers_share_them_two_robots_at_most():
     occupancy = corridor(0, 140)  # only the right end is open
     decision = FrontierStrategy({}).decide(
         view_of(occupancy, [idle("a", 1.0), idle("b", 5.0), idle("c", 6.0)])
     )
-    assert set(decision.goals) == {"c"}
-    assert set(decision.idle) == {"a", "b"}
+    # the nearest robot takes it; of those left out, the next nearest follows it there
+    assert set(decision.goals) == {"b", "c"}
+    assert decision.goals["b"].distance_to(decision.goals["c"]) < 0.1
+    assert set(decision.idle) == {"a"}
+
+
+def test_a_long_frontier_is_split_so_two_robots_take_two_parts_of_it():
+    spec = GridSpec(0.05, 0.0, 0.0, 200, 200)  # a 10 m square, known up to x = 4 m
+    occupancy = np.full(spec.shape, -1, dtype=np.int8)
+    occupancy[:, :80] = 0
+    occupancy[:3, :80] = occupancy[-3:, :80] = occupancy[:, :3] = 100  # walls on three sides
+    cost = np.where(occupancy < 0, NO_INFORMATION, FREE_SPACE).astype(np.uint8)
+    cost[occupancy >= 65] = LETHAL_OBSTACLE
+    robots = (idle("a", 1.0, 2.5), idle("b", 1.0, 7.5))
+    view = ExplorationView(
+        now_s=0.0,
+        occupancy=occupancy,
+        spec=spec,
+        costmap=Costmap(cost, spec),
+        robots=robots,
+        allocator=HungarianAllocator({}),
+        blacklist=GoalBlacklist(),
+    )
+    decision = FrontierStrategy({"max_frontier_length_m": 4.0}).decide(view)
+    # one 10 m frontier at x = 4 m becomes three parts; each robot heads for the part facing it
+    assert decision.candidates == 3
+    assert decision.goals["a"].y < 4.0 < 6.0 < decision.goals["b"].y
+    whole = FrontierStrategy({"max_frontier_length_m": 0.0}).decide(view)
+    assert whole.candidates == 1
 
 
 def test_blacklisted_frontiers_wait_then_return_and_are_given_up_after_repeated_failures():

@@ -135,7 +135,7 @@ class RobotCostmap:
         """
         if static is not None:
             self.obstacle_layer.resize_to(static.spec)
-            novel = _novel_returns(static, pose, ranges, angles, range_max)
+            novel = novel_returns(static, pose, ranges, angles, range_max)
             if not novel.any() and not self._marks_within_reach(pose):
                 return
         layer = self.obstacle_layer
@@ -234,10 +234,23 @@ def _window(spec: GridSpec, centre_xy: tuple[float, float], half_m: float) -> tu
     )
 
 
-def _novel_returns(
+def novel_returns(
     static: Costmap, pose: Pose2D, ranges: np.ndarray, angles: np.ndarray, range_max: float
 ) -> np.ndarray:
-    """(N,) bool: beams whose return lands where the static costmap sees no obstacle."""
+    """(N,) bool: beams whose return lands where the static costmap sees no obstacle.
+
+    Parameters
+    ----------
+    static : Costmap
+        The map-derived costmap; a return on one of its inscribed or lethal cells is a wall
+        the map already holds.
+    pose : Pose2D
+        Where the scan was taken, in ``static``'s frame.
+    ranges, angles : (N,) float
+        The scan (m, rad in the robot frame).
+    range_max : float
+        Sensor range, m: beams at or beyond it returned nothing.
+    """
     hit = np.isfinite(ranges) & (ranges < range_max)
     heading = angles + pose.theta
     x = pose.x + np.where(hit, ranges, 0.0) * np.cos(heading)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,6 +93,51 @@ def cluster_frontiers(mask: np.ndarray) -> tuple[np.ndarray, int]:
     return labels, count
 
 
+def split_long_clusters(labels: np.ndarray, count: int, max_cells: int) -> tuple[np.ndarray, int]:
+    """Cut every cluster of more than ``max_cells`` cells into equal runs along its long axis.
+
+    A long frontier (the open side of a hall, a corridor's far end) is then several targets, so
+    an exclusive allocator can send more than one robot to it and a robot's goal stays near the
+    part it reveals. Each piece keeps at least ``max_cells / 2`` cells.
+
+    Parameters
+    ----------
+    labels : (H, W) int32
+        Cluster numbers 1..count, 0 elsewhere (modified in place).
+    count : int
+        Number of clusters.
+    max_cells : int
+        Largest cluster kept whole (>= 1).
+
+    Returns
+    -------
+    labels : (H, W) int32
+        The same array, long clusters relabelled ``count + 1 ...``.
+    count : int
+        The new number of clusters.
+    """
+    if max_cells < 1:
+        raise ValueError(f"max_cells must be >= 1, got {max_cells}")
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    next_label = count + 1
+    for label, bounds in enumerate(ndimage.find_objects(labels, max_label=count), start=1):
+        if bounds is None or sizes[label] <= max_cells:
+            continue
+        window = labels[bounds]
+        rows, cols = np.nonzero(window == label)
+        points = np.column_stack((rows, cols)).astype(np.float64)
+        points -= points.mean(axis=0)
+        # the principal axis: eigenvector of the largest eigenvalue of the 2x2 scatter matrix
+        axis = np.linalg.eigh(points.T @ points)[1][:, -1]
+        order = np.argsort(points @ axis, kind="stable")
+        pieces = -(-len(order) // max_cells)
+        for piece, members in enumerate(np.array_split(order, pieces)):
+            if piece:  # the first piece keeps the old label
+                window[rows[members], cols[members]] = next_label
+                next_label += 1
+    return labels, next_label - 1
+
+
 def detect_frontiers(
     occupancy: np.ndarray,
     spec: GridSpec,
@@ -99,6 +145,7 @@ def detect_frontiers(
     *,
     min_cells: int = 8,
     goal_search_radius_m: float = 0.5,
+    max_length_m: float = math.inf,
 ) -> list[Frontier]:
     """Find frontier clusters and a reachable goal cell for each.
 
@@ -114,6 +161,9 @@ def detect_frontiers(
         Clusters with fewer frontier cells are dropped.
     goal_search_radius_m : float
         How far from the cluster a goal cell may be when no cluster cell is passable, m.
+    max_length_m : float
+        Clusters with more cells than this length (m) of cells are split into pieces (see
+        :func:`split_long_clusters`); ``inf`` keeps every cluster whole.
 
     Returns
     -------
@@ -123,6 +173,9 @@ def detect_frontiers(
     labels, count = cluster_frontiers(frontier_mask(occupancy))
     if count == 0:
         return []
+    if math.isfinite(max_length_m):
+        max_cells = max(2 * min_cells, 1, round(max_length_m / spec.resolution))
+        labels, count = split_long_clusters(labels, count, max_cells)
     sizes = np.bincount(labels.ravel(), minlength=count + 1)
     goal_cells = passable & known_free(occupancy)
     pad = max(1, int(np.ceil(goal_search_radius_m / spec.resolution)))

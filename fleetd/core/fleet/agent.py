@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fleetd.core.costmap.fleet_costmap import novel_returns
 from fleetd.core.geometry import Pose2D
 from fleetd.core.merging.maps import RobotMap
 from fleetd.core.navigation.collision_monitor import (
@@ -183,8 +184,8 @@ class RobotAgent:
 
     def _integrate(self, scan: LaserScan, others_xy: list[tuple[float, float]]) -> None:
         self.last_scan_stamp_s = scan.stamp_s
-        self._scan_points_map = scan.endpoints(self.map_pose)  # every return, robots included
         pose = self.working_pose
+        self._scan_points_map = self._unmapped_returns(scan, pose)
         ranges = scan.ranges
         if self.merged:
             ranges = mask_robot_returns(scan, pose, others_xy, self.body_radius_m)
@@ -202,11 +203,26 @@ class RobotAgent:
             static=self.static_costmap,
         )
 
+    def _unmapped_returns(self, scan: LaserScan, working_pose: Pose2D) -> np.ndarray:
+        """``(M, 2)`` map-frame returns that the static costmap does not explain.
+
+        Walls the map holds are the costmap's to keep the robot from (the planner may take it
+        closer to them than the monitor's margin); what the monitor watches is the rest: other
+        robots, obstacles that moved, walls not mapped yet.
+        """
+        points = scan.endpoints(self.map_pose)
+        if self.static_costmap is None:
+            return points
+        novel = novel_returns(
+            self.static_costmap, working_pose, scan.ranges, scan.angles, scan.range_max
+        )
+        return points[novel[np.isfinite(scan.ranges)]]
+
     def guard(self, linear: float, angular: float) -> tuple[float, float]:
         """A command as the wheels may take it: slowed by the collision monitor when on.
 
-        The latest scan's returns are carried to the current pose (they were kept in the map
-        frame), so the robot's own motion since the sweep is accounted for.
+        The latest scan's unmapped returns are carried to the current pose (they were kept in
+        the map frame), so the robot's own motion since the sweep is accounted for.
         """
         if self.collision_monitor is None:
             return linear, angular

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from fleetd.core.exploration.frontiers import detect_frontiers, frontier_mask
+from fleetd.core.exploration.frontiers import detect_frontiers, frontier_mask, split_long_clusters
 from fleetd.core.grid import GridSpec
 
 SPEC = GridSpec(0.05, 0.0, 0.0, 40, 30)
@@ -99,3 +100,19 @@ def test_a_jagged_frontier_at_the_range_limit_stays_one_cluster():
     frontiers = detect_frontiers(occupancy, SPEC, passable, min_cells=8)
     assert len(frontiers) == 1
     assert frontiers[0].size_cells >= 12
+
+
+def test_long_clusters_are_cut_into_runs_along_their_axis():
+    labels = np.zeros((50, 120), dtype=np.int32)
+    labels[10, 5:105] = 1  # a 100-cell straight frontier
+    labels[30:33, 50:52] = 2  # a short one, left alone
+    split, count = split_long_clusters(labels.copy(), 2, max_cells=40)
+    assert count == 4  # 100 cells -> 3 runs of 33-34
+    sizes = np.bincount(split.ravel())[1:]
+    assert sizes.sum() == 106 and sizes[1] == 6
+    runs = [np.flatnonzero(split[10] == label) for label in (1, 3, 4)]
+    assert all(33 <= len(run) <= 34 for run in runs)
+    assert all(np.all(np.diff(run) == 1) for run in runs)  # contiguous pieces of the line
+    assert (split[30:33, 50:52] == 2).all()
+    with pytest.raises(ValueError, match="max_cells"):
+        split_long_clusters(labels, 2, max_cells=0)
