@@ -372,6 +372,18 @@ def astar(
 
 
 @numba.njit(cache=True, nogil=True)
+def _target_marks(targets, n_cells):
+    """A mask of the target cells (empty without targets) and how many distinct ones."""
+    is_target = np.zeros(n_cells if len(targets) else 0, dtype=np.bool_)
+    pending = 0
+    for target in targets:
+        if not is_target[target]:
+            is_target[target] = True
+            pending += 1
+    return is_target, pending
+
+
+@numba.njit(cache=True, nogil=True)
 def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, targets, dist):
     n_cells = cost.size
     height = n_cells // width
@@ -384,12 +396,7 @@ def _dijkstra_kernel(cost, passable, width, sources, lut, max_cost, targets, dis
     steps = _step_lengths()
     ok = np.zeros(8, dtype=np.bool_)
     # with targets given, stop once every one of them is final
-    is_target = np.zeros(n_cells if len(targets) else 0, dtype=np.bool_)
-    pending = 0
-    for target in targets:
-        if not is_target[target]:
-            is_target[target] = True
-            pending += 1
+    is_target, pending = _target_marks(targets, n_cells)
     size = 0
     for source in sources:
         if state[source] == _UNSEEN:
@@ -468,12 +475,7 @@ def _geodesic_kernel(passable, width, sources, resolution, max_cost, targets, di
     offsets = _offsets(width)
     steps = _step_lengths() * resolution
     ok = np.zeros(8, dtype=np.bool_)
-    is_target = np.zeros(n_cells if len(targets) else 0, dtype=np.bool_)
-    pending = 0
-    for target in targets:
-        if not is_target[target]:
-            is_target[target] = True
-            pending += 1
+    is_target, pending = _target_marks(targets, n_cells)
     for source in sources:
         if dist[source] > 0.0:
             dist[source] = 0.0

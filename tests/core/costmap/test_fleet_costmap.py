@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fleetd.core.costmap.fleet_costmap import RobotCostmap, StaticCostmap
+from fleetd.core.costmap.fleet_costmap import RobotCostmap, StaticCostmap, novel_returns
 from fleetd.core.costmap.inflation_layer import InflationLayer
 from fleetd.core.costmap.obstacle_layer import ObstacleLayer
 from fleetd.core.costmap.static_layer import StaticLayer
@@ -93,3 +93,13 @@ def test_with_the_static_map_only_unmapped_obstacles_are_marked():
     assert cost_at(local.compose(static, (-3.0, 0.0), []), -1.98, 0.0) == LETHAL_OBSTACLE
     local.update_from_scan(pose, np.array([np.inf]), np.array([0.0]), 0.1, 3.5, 2.0, static)
     assert not (local.obstacle_layer.cost == LETHAL_OBSTACLE).any()
+
+
+def test_novel_returns_are_the_ones_the_map_does_not_explain():
+    _, static = static_costmap()
+    pose = Pose2D(-3.0, 0.0, 0.0)
+    # west wall (mapped), a box ahead (not mapped), nothing, a return in unknown space (north)
+    angles = np.array([np.pi, 0.0, np.pi / 2, np.pi / 2])
+    ranges = np.array([1.85, 1.0, np.inf, 3.0])
+    novel = novel_returns(static, pose, ranges, angles, 3.5)
+    np.testing.assert_array_equal(novel, [False, True, False, True])
