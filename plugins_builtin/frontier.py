@@ -24,7 +24,7 @@ from fleetd.core.planning.coarse_distance import distance_matrix
 from fleetd.plugins import hookimpl
 
 _DEFAULTS: dict[str, float] = {
-    "min_frontier_cells": 8,
+    "min_frontier_cells": 15,  # 0.75 m at 0.05 m/cell: explore_lite's min_frontier_size
     "distance_weight": 1.0,
     "gain_weight": 0.5,
     "keep_radius_m": 1.0,
