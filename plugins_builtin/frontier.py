@@ -6,6 +6,12 @@ the allocator plugin assigns robots to frontiers. Hysteresis: a robot whose fron
 exists gets ``switch_margin_m`` off that frontier's cost, so it only switches for a clearly
 better one, and it follows the frontier as it recedes. Frontiers near another robot's goal lose
 ``claim_discount`` of their gain; failed goals are blacklisted by the mission.
+
+Frontiers longer than ``max_frontier_length_m`` (0: no limit) are split into runs so an exclusive
+allocator can send two robots to one long opening; robots such an allocator leaves without a
+frontier (fewer frontiers than robots) get a second round, so at most two robots share one.
+Frontiers shorter than ``min_frontier_cells`` (0.75 m by default, explore_lite's
+``min_frontier_size``) are ignored.
 """
 
 from __future__ import annotations
