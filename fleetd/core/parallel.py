@@ -35,6 +35,10 @@ def _pool() -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=workers(), thread_name_prefix="fleetd-kernel")
 
 
+# a forked child inherits the pool object but not its threads: it must make its own
+os.register_at_fork(after_in_child=_pool.cache_clear)
+
+
 def parallel_map(function: Callable[[_Item], _Result], items: Iterable[_Item]) -> list[_Result]:
     """``[function(item) for item in items]``, in the kernel threads when there is more than one.
 
