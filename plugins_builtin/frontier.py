@@ -10,8 +10,10 @@ better one, and it follows the frontier as it recedes. Frontiers near another ro
 Frontiers longer than ``max_frontier_length_m`` (0: no limit) are split into runs so an exclusive
 allocator can send two robots to one long opening; robots such an allocator leaves without a
 frontier (fewer frontiers than robots) get a second round, so at most two robots share one.
-Frontiers shorter than ``min_frontier_cells`` (0.75 m by default, explore_lite's
-``min_frontier_size``) are ignored.
+Frontiers of fewer than ``min_frontier_cells`` cells (0.4 m by default) are ignored. A larger
+minimum (explore_lite's 0.75 m) saves the tail spent on pockets of ragged walls, but the
+doorway of a start room seen at a slant can be shorter than that, and exploration then ends
+before it began (25 m office, seed 3, 2 robots: complete at 28 s with 5.6 % coverage).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from fleetd.core.planning.coarse_distance import distance_matrix
 from fleetd.plugins import hookimpl
 
 _DEFAULTS: dict[str, float] = {
-    "min_frontier_cells": 15,  # 0.75 m at 0.05 m/cell: explore_lite's min_frontier_size
+    "min_frontier_cells": 8,
     "distance_weight": 1.0,
     "gain_weight": 0.5,
     "keep_radius_m": 1.0,

@@ -93,3 +93,32 @@ def test_three_robots_share_the_work_without_colliding(plugins):
         assert set(mission.merged.frames) == {"bot0", "bot1", "bot2"}
     finally:
         setup.close()
+
+
+@pytest.mark.parametrize("min_frontier_cells", [8, 15])
+def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_cells):
+    """Seed 3 of the 25 m office starts two robots in a room whose doorway they first see at a
+    slant: a frontier of fewer than 15 cells. With a 15-cell minimum the mission wrongly ended
+    at 28 s with 5.6 % coverage; the default (8) must keep exploring."""
+    config = FleetConfig().with_overrides(
+        {
+            "world.size_m": 25.0,
+            "world.seed": 3,
+            "sim.seed": 3,
+            "robots.count": 2,
+            "robots.start_mode": "close",
+            "run.max_sim_time_s": 60.0,
+            "plugins.frontier.min_frontier_cells": min_frontier_cells,
+        }
+    )
+    setup = build_exploration(config, plugins)
+    try:
+        setup.mission.run()
+        ended_early = setup.mission.phase is MissionPhase.COMPLETE
+        coverage = setup.mission.coverage.latest
+    finally:
+        setup.close()
+    if min_frontier_cells == 8:
+        assert not ended_early and coverage > 0.07  # still rising at 60 s
+    else:  # the failure the default avoids: shows the scenario still exercises it
+        assert ended_early and coverage < 0.1
