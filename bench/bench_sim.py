@@ -1,14 +1,17 @@
-"""Real-time factor for 1/4/8 robots: physics + LiDAR alone, and the full exploration pipeline.
+"""Real-time factor for 1/4/8/16 robots: physics + LiDAR alone, and the full exploration pipeline.
 
-Run by hand: ``python bench/bench_sim.py [--sim-seconds 60] [--repeats 3]``. Prints, per fleet
-size, the median real-time factor (sim seconds per wall second) of
+Run by hand: ``python bench/bench_sim.py [--sim-seconds 60] [--repeats 3] [--robots 1 4 8 16]``.
+Prints, per fleet size, the median real-time factor (sim seconds per wall second) of
 
 * ``physics+lidar``: PyBullet stepping and one batched LiDAR sweep per 0.2 s, robots driving;
 * ``pipeline``: the exploration mission (mapping, merging, costmaps, frontiers, planning,
   control) on the default office world,
 
 and the ratio pipeline/physics measured in the same run (the cost of everything above the
-simulator). Machines here are 2-core and noisy: read medians and ratios, not single numbers.
+simulator). The first minute of an exploration is its cheapest (small maps, few frontiers):
+``--sim-seconds 600`` runs each exploration to its end (it stops when the map is complete) and
+gives the whole-run factor. Machines here are 2-core and noisy: read medians and ratios, not
+single numbers.
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=60.0)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--robots", type=int, nargs="+", default=[1, 4, 8])
+    parser.add_argument("--robots", type=int, nargs="+", default=[1, 4, 8, 16])
     args = parser.parse_args()
     plugins = PluginManager()
     plugins.load()
