@@ -1,11 +1,12 @@
-"""Vectorised exact grid traversal of laser beams: which cells each beam crosses and ends in.
+"""Exact grid traversal of laser beams: which cells each beam crosses and ends in.
 
 A beam from ``start`` to ``end`` visits exactly the cells an Amanatides-Woo traversal visits:
 the start cell, then one new cell per vertical grid line crossed and one per horizontal grid
 line crossed, ``1 + |d_col| + |d_row|`` cells in all. The visiting order does not matter for an
-occupancy update, so the crossings are computed in closed form for all beams at once (each
-x-line crossing ``i`` enters column ``col0 + (i + 1) * step_x`` at the row the beam has at that
-line; likewise for y-lines) instead of stepping the traversal beam by beam. Where a beam passes
+occupancy update, so each crossing is computed in closed form (x-line crossing ``i`` enters
+column ``col0 + (i + 1) * step_x`` at the row the beam has at that line; likewise for y-lines),
+independent of the others, in one compiled (numba) pass over all beams; the clipping, windows
+and masks around it are vectorised numpy. Where a beam passes
 exactly through a cell corner it goes on diagonally and visits the cell beyond the corner twice
 instead of one of the two cells it only touches (a stepping traversal picks one of those).
 
