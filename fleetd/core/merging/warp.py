@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -11,7 +10,6 @@ import numba
 import numpy as np
 
 from fleetd.core.grid import GridSpec
-from fleetd.core.parallel import parallel_map, workers
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -103,29 +101,14 @@ class WarpPlan:
         source_observed : (h, w) bool
             The source map's observed mask.
         """
-        target_log_odds, target_observed = log_odds.reshape(-1), observed.reshape(-1)
-        source_log_odds = np.ascontiguousarray(source_log_odds, dtype=np.float32).reshape(-1)
-        source_observed = np.ascontiguousarray(source_observed, dtype=np.bool_).reshape(-1)
-
-        def add(part: slice) -> None:
-            _add_observed(
-                target_log_odds,
-                target_observed,
-                self.grid_flat[part],
-                self.source_flat[part],
-                source_log_odds,
-                source_observed,
-            )
-
-        # a plan holds every target cell once, so disjoint parts of it can run in parallel
-        parallel_map(add, _parts(self.grid_flat.size, workers()))
-
-
-def _parts(size: int, count: int) -> list[slice]:
-    """``count`` contiguous slices covering ``range(size)`` (fewer when ``size`` is small)."""
-    count = max(1, min(count, size // 65536))
-    bounds = np.linspace(0, size, count + 1).astype(int)
-    return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+        _add_observed(
+            log_odds.reshape(-1),
+            observed.reshape(-1),
+            self.grid_flat,
+            self.source_flat,
+            np.ascontiguousarray(source_log_odds, dtype=np.float32).reshape(-1),
+            np.ascontiguousarray(source_observed, dtype=np.bool_).reshape(-1),
+        )
 
 
 @numba.njit(

@@ -88,11 +88,8 @@ def distances_to_goals(
     padded = np.pad(field, 1, constant_values=np.inf)
     goal_rows, goal_cols = goal_blocks[:, 0] + 1, goal_blocks[:, 1] + 1
     direct = padded[goal_rows, goal_cols]
-    around = np.full(len(goals_rc), np.inf)
-    for d_row in (-1, 0, 1):
-        for d_col in (-1, 0, 1):
-            if d_row or d_col:
-                around = np.minimum(around, padded[goal_rows + d_row, goal_cols + d_col])
+    ring = _NEIGHBOURHOOD[np.any(_NEIGHBOURHOOD != 0, axis=1)]  # the 8 blocks around
+    around = padded[goal_rows[:, None] + ring[:, 0], goal_cols[:, None] + ring[:, 1]].min(axis=1)
     blocked = coarse[goal_rows - 1, goal_cols - 1] >= INSCRIBED_INFLATED_OBSTACLE
     distances[:] = np.where(blocked, around + step, direct)
     return distances
