@@ -15,8 +15,8 @@ brute-force Hamming matching with cross-check, a RANSAC similarity fit
 12, is the lowest count that made no false accept in a sweep of 6-30 on pairs like these (lower
 counts accept wrong fits, higher ones only reject more).
 
-Second, ``fuse_log_odds`` of four 1000 x 1000 maps with known frames and a warm warp-plan cache
-(the steady state of a 1 Hz merge loop) against the same fusion with one
+Second, ``fuse_log_odds`` of four 1000 x 1000 maps with known frames, from scratch every call
+(what a 1 Hz merge loop does), against the same fusion with one
 ``scipy.ndimage.affine_transform`` per map.
 """
 
@@ -41,7 +41,7 @@ from map_pairs import MapPair, make_pair, make_unrelated_pair, transform_error
 
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
-from fleetd.core.merging.logodds_fusion import PlanCache, fuse_log_odds
+from fleetd.core.merging.logodds_fusion import fuse_log_odds
 from fleetd.core.merging.maps import RobotMap
 from fleetd.core.merging.overlap import OverlapOptions, estimate_transform
 from fleetd.core.merging.overlap_score import GridMasks
@@ -294,14 +294,13 @@ def bench_fusion(args: argparse.Namespace) -> None:
             )
         )
         maps.append(RobotMap(f"bot{index}", log_odds, observed, spec, frame))
-    plans: PlanCache = {}
     start = time.perf_counter()
-    merged = fuse_log_odds(maps, plans=plans)
+    merged = fuse_log_odds(maps)
     cold_ms = 1e3 * (time.perf_counter() - start)
     warm = []
     for _ in range(args.fuse_repeats):
         start = time.perf_counter()
-        merged = fuse_log_odds(maps, plans=plans)
+        merged = fuse_log_odds(maps)
         warm.append(time.perf_counter() - start)
     baseline = []
     for _ in range(max(3, args.fuse_repeats // 5)):
@@ -312,10 +311,10 @@ def bench_fusion(args: argparse.Namespace) -> None:
     same = np.isclose(merged.log_odds, reference, atol=1e-5).mean()
     print(f"\nfuse_log_odds, 4 maps of {size} x {size} -> {merged.spec.width} x "
           f"{merged.spec.height} cells:")  # fmt: skip
-    print(f"  warm plan cache (steady state)       median {warm_ms:8.2f} ms")
-    print(f"  first call (plans built)                    {cold_ms:8.2f} ms")
+    print(f"  fuse_log_odds                        median {warm_ms:8.2f} ms")
+    print(f"  first call (loads the compiled kernels)     {cold_ms:8.2f} ms")
     print(f"  scipy.ndimage.affine_transform/map   median {base_ms:8.2f} ms")
-    print(f"  speed-up (warm vs affine_transform)         {base_ms / warm_ms:8.1f}x")
+    print(f"  speed-up (vs affine_transform)              {base_ms / warm_ms:8.1f}x")
     verdict = "meets" if warm_ms <= TARGET_FUSE_MS else "MISSES"
     print(f"  target {TARGET_FUSE_MS:g} ms: {verdict} it ({warm_ms:.2f} ms)")
     print(f"  log-odds agree with the baseline on {same * 100:.3f}% of cells")

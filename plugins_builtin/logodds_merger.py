@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from fleetd.core.merging.logodds_fusion import PlanCache, fuse_log_odds
+from fleetd.core.merging.logodds_fusion import fuse_log_odds
 from fleetd.core.merging.maps import MergedMap, RobotMap
 from fleetd.plugins import hookimpl
 
@@ -28,11 +28,10 @@ class LogOddsMerger:
             )
         self.l_min = float(options.get("l_min", -2.0))
         self.l_max = float(options.get("l_max", 3.5))
-        self._plans: PlanCache = {}
 
     def merge(self, maps: Sequence[RobotMap]) -> MergedMap:
         """Fuse every map with a known frame."""
-        return fuse_log_odds(maps, l_min=self.l_min, l_max=self.l_max, plans=self._plans)
+        return fuse_log_odds(maps, l_min=self.l_min, l_max=self.l_max)
 
 
 @hookimpl

@@ -9,15 +9,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
-from fleetd.core.merging.logodds_fusion import PlanCache, fuse_log_odds
+from fleetd.core.merging.logodds_fusion import fuse_log_odds
 from fleetd.core.merging.maps import MergedMap, RobotMap
 from fleetd.core.merging.overlap import OverlapOptions, estimate_transform, refine_transform
 from fleetd.core.merging.overlap_score import GridMasks
-from fleetd.core.merging.warp import WarpPlan, plan_warp, transformed_bounds
+from fleetd.core.merging.warp import fuse_warped, plan_warp, transformed_bounds
 from fleetd.plugins import hookimpl
 
 logger = logging.getLogger(__name__)
@@ -112,7 +110,6 @@ class OverlapMerger:
             {key: value for key, value in options.items() if key in match_fields}
         )
         self._robots: dict[str, _RobotState] = {}
-        self._plans: PlanCache = {}
         self.global_searches = 0
 
     def merge(self, maps: Sequence[RobotMap]) -> MergedMap:
@@ -156,7 +153,7 @@ class OverlapMerger:
             for robot_map in ordered
             if self._robots[robot_map.name].frame is not None
         ]
-        return fuse_log_odds(placed, l_min=self.l_min, l_max=self.l_max, plans=self._plans)
+        return fuse_log_odds(placed, l_min=self.l_min, l_max=self.l_max)
 
     def _masks(self, robot_map: RobotMap) -> GridMasks:
         return GridMasks.from_log_odds(
@@ -251,13 +248,6 @@ class OverlapMerger:
         state.frame = result.frame
         return True
 
-    def _plan(self, robot_map: RobotMap, frame: Pose2D, spec: GridSpec) -> WarpPlan:
-        """The fusion's cached warp plan for this robot when still valid, else a new one."""
-        cached = self._plans.get(robot_map.name)
-        if cached is not None and cached[0] == (robot_map.spec, frame, spec):
-            return cached[1]
-        return plan_warp(robot_map.spec, frame, spec)
-
     def _others_masks(
         self,
         others: list[tuple[RobotMap, Pose2D]],
@@ -278,15 +268,16 @@ class OverlapMerger:
             cols.stop - cols.start,
             rows.stop - rows.start,
         )
-        log_odds = np.zeros(spec.shape, dtype=np.float32)
-        observed = np.zeros(spec.shape, dtype=bool)
-        for other, placed in others:
-            plan = self._plan(other, placed, spec)
-            plan.add_into(log_odds, observed, other.log_odds, other.observed)
-        np.clip(log_odds, self.l_min, self.l_max, out=log_odds)
+        log_odds, observed = fuse_warped(
+            [plan_warp(other.spec, placed, sub_spec) for other, placed in others],
+            [(other.log_odds, other.observed) for other, _ in others],
+            sub_spec.shape,
+            self.l_min,
+            self.l_max,
+        )
         return GridMasks.from_log_odds(
-            log_odds[window],
-            observed[window],
+            log_odds,
+            observed,
             sub_spec,
             occupied_log_odds=self.occupied_log_odds,
             free_log_odds=self.free_log_odds,

@@ -4,20 +4,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from fleetd.core.merging.maps import MergedMap
-from fleetd.core.merging.warp import WarpPlan, covering_spec, plan_warp, transformed_bounds
+from fleetd.core.merging.warp import covering_spec, fuse_warped, plan_warp, transformed_bounds
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
     from fleetd.core.geometry import Pose2D
-    from fleetd.core.grid import GridSpec
     from fleetd.core.merging.maps import RobotMap
-
-PlanCache = dict[str, tuple[tuple["GridSpec", "Pose2D", "GridSpec"], WarpPlan]]
-"""Warp plans kept between merges, by robot name, with the geometry they were made for."""
 
 
 def fuse_log_odds(
@@ -25,7 +19,6 @@ def fuse_log_odds(
     *,
     l_min: float = -2.0,
     l_max: float = 3.5,
-    plans: PlanCache | None = None,
 ) -> MergedMap:
     """Sum the log-odds of every map with a known frame, per shared-frame cell, clamped.
 
@@ -37,9 +30,6 @@ def fuse_log_odds(
         Maps whose ``frame_in_world`` is set; others are skipped. All share one resolution.
     l_min, l_max : float
         Clamping bounds of the fused log-odds.
-    plans : dict, optional
-        A cache of warp plans, reused while a robot's map geometry, frame and the merged
-        geometry stay the same (pass the same dict to every call).
 
     Raises
     ------
@@ -57,18 +47,13 @@ def fuse_log_odds(
     spec = covering_spec(
         [transformed_bounds(m.spec, frames[m.name]) for m in placed], resolutions.pop()
     )
-    cache: PlanCache = {} if plans is None else plans
-    log_odds = np.zeros(spec.shape, dtype=np.float32)
-    observed = np.zeros(spec.shape, dtype=bool)
-    for robot_map in placed:
-        key = (robot_map.spec, frames[robot_map.name], spec)
-        cached = cache.get(robot_map.name)
-        if cached is None or cached[0] != key:
-            cached = (key, plan_warp(robot_map.spec, frames[robot_map.name], spec))
-            cache[robot_map.name] = cached
-        plan = cached[1]
-        plan.add_into(log_odds, observed, robot_map.log_odds, robot_map.observed)
-    np.clip(log_odds, l_min, l_max, out=log_odds)
+    log_odds, observed = fuse_warped(
+        [plan_warp(m.spec, frames[m.name], spec) for m in placed],
+        [(m.log_odds, m.observed) for m in placed],
+        spec.shape,
+        l_min,
+        l_max,
+    )
     return MergedMap(
         log_odds=log_odds,
         observed=observed,

@@ -1,17 +1,28 @@
-"""Resampling a robot grid onto a shared-frame grid under a rigid transform (report eq. 8)."""
+"""Resampling robot grids onto a shared-frame grid under rigid transforms (report eq. 8).
+
+A target cell samples the source cell under its centre (nearest neighbour). The source
+coordinates of a target cell are affine in its row and column, so a :class:`WarpPlan` holds
+them in 32.32 fixed point: stepping along a row adds a constant, and every consumer (the
+vectorised :meth:`WarpPlan.apply`, the compiled adds) lands on exactly the same cells.
+"""
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
+from numba.typed import List as NumbaList
 
 from fleetd.core.grid import GridSpec
+from fleetd.core.parallel import parallel_map, workers
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from fleetd.core.geometry import Pose2D
 
 
@@ -39,42 +50,91 @@ def covering_spec(bounds: list[tuple[float, float, float, float]], resolution: f
     return GridSpec(resolution, x_min, y_min, width, height)
 
 
-_TILE = 32
-"""Cells per side of the tiles a warp plan visits its cells in."""
+_FRACTION_BITS = 32
+"""Fractional bits of the fixed-point source coordinates."""
+
+_TILE = 64
+"""Cells per side of the target tiles the kernels visit: a tile of the fused grid and the
+source cells under it stay in cache while every map is added into it."""
+
+_PARAMETERS = 12
+"""Entries of a plan's parameter row (see :meth:`WarpPlan.parameters`)."""
 
 
 @dataclass(frozen=True, slots=True)
 class WarpPlan:
     """Nearest-neighbour resampling of one robot grid onto a window of a shared-frame grid.
 
-    The plan depends only on the two grid geometries and the frame, so it is computed once and
-    reused for every merge until a map grows or the frame changes.
-
     Attributes
     ----------
     window : tuple of slice
-        Rows and columns of the target grid the source covers.
-    target_flat : (n,) int64
-        Flat indices (into the window) of the cells whose centre falls inside the source, in
-        ``32 x 32`` tiles (row-major within and between tiles) for locality.
-    source_flat : (n,) int32
-        Flat indices (into the source grid) sampled for those cells.
-    shape : tuple of int
-        Shape of the window.
-    grid_flat : (n,) int32
-        The same cells as ``target_flat``, as flat indices into the whole target grid.
+        Rows and columns of the target grid the source can cover.
+    source_shape : tuple of int
+        ``(height, width)`` of the source grid.
+    origin_uv : tuple of int
+        Source ``(column, row)`` coordinates, in cells, of the centre of the window's first
+        cell, in 32.32 fixed point.
+    step_column : tuple of int
+        Change of the source ``(column, row)`` coordinates per target column (fixed point).
+    step_row : tuple of int
+        Change of the source ``(column, row)`` coordinates per target row (fixed point).
     """
 
     window: tuple[slice, slice]
-    target_flat: np.ndarray
-    source_flat: np.ndarray
-    shape: tuple[int, int]
-    grid_flat: np.ndarray
+    source_shape: tuple[int, int]
+    origin_uv: tuple[int, int]
+    step_column: tuple[int, int]
+    step_row: tuple[int, int]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Shape of the window."""
+        rows, cols = self.window
+        return (rows.stop - rows.start, cols.stop - cols.start)
+
+    def parameters(self) -> np.ndarray:
+        """The plan as the kernels' int64 row: window bounds, fixed-point affine, source shape."""
+        rows, cols = self.window
+        return np.array(
+            [
+                rows.start,
+                rows.stop,
+                cols.start,
+                cols.stop,
+                *self.origin_uv,
+                *self.step_column,
+                *self.step_row,
+                *self.source_shape,
+            ],
+            dtype=np.int64,
+        )
+
+    def source_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """Flat window indices of the cells the source covers, and the source cells they sample.
+
+        Returns
+        -------
+        target_flat : (n,) int64
+            Flat indices into the window.
+        source_flat : (n,) int64
+            Flat indices into the source grid.
+        """
+        rows, cols = np.indices(self.shape, dtype=np.int64)
+        u = self.origin_uv[0] + cols * self.step_column[0] + rows * self.step_row[0]
+        v = self.origin_uv[1] + cols * self.step_column[1] + rows * self.step_row[1]
+        source_cols, source_rows = (u >> _FRACTION_BITS).ravel(), (v >> _FRACTION_BITS).ravel()
+        height, width = self.source_shape
+        inside = (
+            (source_cols >= 0) & (source_cols < width) & (source_rows >= 0) & (source_rows < height)
+        )
+        target_flat = np.flatnonzero(inside)
+        return target_flat, source_rows[inside] * width + source_cols[inside]
 
     def apply(self, source: np.ndarray, fill: float | bool) -> np.ndarray:
         """Return the window's values sampled from ``source``; ``fill`` where it has none."""
         out = np.full(self.shape, fill, dtype=source.dtype)
-        out.reshape(-1)[self.target_flat] = source.reshape(-1)[self.source_flat]
+        target_flat, source_flat = self.source_cells()
+        out.reshape(-1)[target_flat] = source.reshape(-1)[source_flat]
         return out
 
     def add_into(
@@ -87,8 +147,7 @@ class WarpPlan:
         """Add a source map's log-odds into a target grid and mark its observed cells there.
 
         Equivalent to ``log_odds[window] += apply(source_log_odds, 0)`` and
-        ``observed[window] |= apply(source_observed, False)`` in one pass without window-sized
-        temporaries.
+        ``observed[window] |= apply(source_observed, False)`` without window-sized temporaries.
 
         Parameters
         ----------
@@ -101,28 +160,18 @@ class WarpPlan:
         source_observed : (h, w) bool
             The source map's observed mask.
         """
-        _add_observed(
+        rows, cols = self.window
+        _add_block(
             log_odds.reshape(-1),
-            observed.reshape(-1),
-            self.grid_flat,
-            self.source_flat,
-            np.ascontiguousarray(source_log_odds, dtype=np.float32).reshape(-1),
-            np.ascontiguousarray(source_observed, dtype=np.bool_).reshape(-1),
+            observed.reshape(-1).view(np.uint8),
+            log_odds.shape[1],
+            rows.start,
+            rows.stop,
+            cols.start,
+            cols.stop,
+            self.parameters(),
+            *_flat_sources(source_log_odds, source_observed),
         )
-
-
-@numba.njit(
-    "void(float32[::1], bool_[::1], int32[::1], int32[::1], float32[::1], bool_[::1])",
-    cache=True,
-    nogil=True,
-)
-def _add_observed(log_odds, observed, grid_flat, source_flat, source_log_odds, source_observed):
-    # branch-free: an unobserved source cell holds log-odds 0 and adds nothing
-    for i in range(grid_flat.size):
-        source = source_flat[i]
-        target = grid_flat[i]
-        log_odds[target] += source_log_odds[source]
-        observed[target] |= source_observed[source]
 
 
 def plan_warp(source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec) -> WarpPlan:
@@ -141,47 +190,170 @@ def plan_warp(source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec) -> Wa
     x_min, x_max, y_min, y_max = transformed_bounds(source_spec, frame)
     row0 = max(0, math.floor((y_min - target_spec.origin_y) / res))
     col0 = max(0, math.floor((x_min - target_spec.origin_x) / res))
-    row1 = min(target_spec.height, math.ceil((y_max - target_spec.origin_y) / res))
-    col1 = min(target_spec.width, math.ceil((x_max - target_spec.origin_x) / res))
-    shape = (max(0, row1 - row0), max(0, col1 - col0))
-    window = (slice(row0, row0 + shape[0]), slice(col0, col0 + shape[1]))
-    rows, cols = np.indices(shape)
-    x, y = target_spec.cell_to_world(rows + row0, cols + col0)
+    row1 = max(row0, min(target_spec.height, math.ceil((y_max - target_spec.origin_y) / res)))
+    col1 = max(col0, min(target_spec.width, math.ceil((x_max - target_spec.origin_x) / res)))
+    x, y = target_spec.cell_to_world(row0, col0)
     cos_t, sin_t = math.cos(frame.theta), math.sin(frame.theta)
-    dx, dy = x - frame.x, y - frame.y
-    source_rows, source_cols = source_spec.world_to_cell(
-        cos_t * dx + sin_t * dy, -sin_t * dx + cos_t * dy
-    )
-    inside = source_spec.contains(source_rows, source_cols).reshape(-1)
-    target_flat = np.flatnonzero(inside)
-    source_flat = (source_rows.reshape(-1) * source_spec.width + source_cols.reshape(-1))[inside]
-    grid_rows, grid_cols = np.divmod(target_flat, max(shape[1], 1))
-    grid_flat = (grid_rows + row0) * target_spec.width + (grid_cols + col0)
-    # Visit the cells tile by tile: under a rotation, a target row reads a slanted line of
-    # the source, one cache line per cell; inside a small tile both sides stay in cache.
-    tiles_per_row = -(-max(shape[1], 1) // _TILE)
-    order = np.argsort((grid_rows // _TILE) * tiles_per_row + grid_cols // _TILE, kind="stable")
-    target_flat, source_flat, grid_flat = target_flat[order], source_flat[order], grid_flat[order]
+    dx, dy = float(x) - frame.x, float(y) - frame.y
+    u = (cos_t * dx + sin_t * dy - source_spec.origin_x) / res
+    v = (-sin_t * dx + cos_t * dy - source_spec.origin_y) / res
     return WarpPlan(
-        window,
-        target_flat,
-        np.ascontiguousarray(source_flat, dtype=np.int32),
-        shape,
-        np.ascontiguousarray(grid_flat, dtype=np.int32),
+        window=(slice(row0, row1), slice(col0, col1)),
+        source_shape=source_spec.shape,
+        origin_uv=(_fixed(u), _fixed(v)),
+        step_column=(_fixed(cos_t), _fixed(-sin_t)),
+        step_row=(_fixed(sin_t), _fixed(cos_t)),
     )
 
 
-def warp_into(
-    source: np.ndarray, source_spec: GridSpec, frame: Pose2D, target_spec: GridSpec, fill: float
-) -> tuple[tuple[slice, slice], np.ndarray]:
-    """Resample ``source`` (in its own frame) onto the cells of ``target_spec`` (shared frame).
+def fuse_warped(
+    plans: Sequence[WarpPlan],
+    sources: Sequence[tuple[np.ndarray, np.ndarray]],
+    shape: tuple[int, int],
+    l_min: float,
+    l_max: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sum warped log-odds and OR warped observed masks of several maps, clamped.
+
+    The fused grid is built tile by tile, every map added into a tile while it is in cache,
+    in row bands on the kernel threads.
+
+    Parameters
+    ----------
+    plans : sequence of WarpPlan
+        One plan per source, onto a grid of ``shape``.
+    sources : sequence of (log_odds, observed)
+        Each source map's float32 log-odds and bool observed mask.
+    shape : tuple of int
+        ``(H, W)`` of the fused grid.
+    l_min, l_max : float
+        Clamping bounds of the fused log-odds.
 
     Returns
     -------
-    window : tuple of slice
-        The rows and columns of the target grid the result covers.
-    values : array
-        Nearest-neighbour samples of ``source`` for the window's cells, ``fill`` elsewhere.
+    log_odds : (H, W) float32
+    observed : (H, W) bool
     """
-    plan = plan_warp(source_spec, frame, target_spec)
-    return plan.window, plan.apply(source, fill)
+    log_odds = np.empty(shape, dtype=np.float32)
+    observed = np.empty(shape, dtype=bool)
+    table = (
+        np.stack([plan.parameters() for plan in plans])
+        if plans
+        else np.zeros((0, _PARAMETERS), dtype=np.int64)
+    )
+    source_log_odds, source_observed = NumbaList(), NumbaList()
+    for pair in sources:
+        flat_log_odds, flat_observed = _flat_sources(*pair)
+        source_log_odds.append(flat_log_odds)
+        source_observed.append(flat_observed)
+    if not plans:  # a typed list needs one item to know its type
+        source_log_odds.append(np.zeros(0, dtype=np.float32))
+        source_observed.append(np.zeros(0, dtype=np.uint8))
+    height, width = shape
+    tile_rows = -(-height // _TILE)
+    bands = min(workers(), tile_rows)
+    edges = [(tile_rows * k // bands) * _TILE for k in range(bands)] + [height]
+    target_log_odds, target_observed = log_odds.reshape(-1), observed.reshape(-1).view(np.uint8)
+
+    def fuse_band(rows: tuple[int, int]) -> None:
+        _fuse_band(
+            target_log_odds,
+            target_observed,
+            width,
+            rows[0],
+            rows[1],
+            table,
+            source_log_odds,
+            source_observed,
+            np.float32(l_min),
+            np.float32(l_max),
+        )
+
+    parallel_map(fuse_band, itertools.pairwise(edges))
+    return log_odds, observed
+
+
+def _fixed(value: float) -> int:
+    return round(value * (1 << _FRACTION_BITS))
+
+
+def _flat_sources(log_odds: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return (
+        np.ascontiguousarray(log_odds, dtype=np.float32).reshape(-1),
+        np.ascontiguousarray(observed, dtype=np.bool_).reshape(-1).view(np.uint8),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_block(
+    log_odds, observed, width, row_start, row_stop, col_start, col_stop, plan, src_lo, src_obs
+):
+    """Add the plan's samples into target rows/cols ``[start, stop)`` (inside its window)."""
+    row0, col0 = plan[0], plan[2]
+    u0, v0, du_col, dv_col, du_row, dv_row = plan[4], plan[5], plan[6], plan[7], plan[8], plan[9]
+    source_height, source_width = plan[10], plan[11]
+    u_stop = source_width << _FRACTION_BITS
+    v_stop = source_height << _FRACTION_BITS
+    index = np.empty(_TILE, dtype=np.uint64)
+    for tile_row in range(row_start, row_stop, _TILE):
+        for tile_col in range(col_start, col_stop, _TILE):
+            cols = min(_TILE, col_stop - tile_col)
+            for row in range(tile_row, min(tile_row + _TILE, row_stop)):
+                u = u0 + (row - row0) * du_row + (tile_col - col0) * du_col
+                v = v0 + (row - row0) * dv_row + (tile_col - col0) * dv_col
+                first, last = _span(u, du_col, u_stop, 0, cols)
+                first, last = _span(v, dv_col, v_stop, first, last)
+                base = row * width + tile_col
+                # views and unsigned indices: no negative-index wraparound in the inner loop
+                target = log_odds[base + first : base + last]
+                target_observed = observed[base + first : base + last]
+                u += first * du_col
+                v += first * dv_col
+                count = target.size
+                for j in range(count):
+                    index[j] = ((v + j * dv_col) >> _FRACTION_BITS) * source_width + (
+                        (u + j * du_col) >> _FRACTION_BITS
+                    )
+                for j in range(count):
+                    target[j] += src_lo[index[j]]
+                for j in range(count):
+                    target_observed[j] |= src_obs[index[j]]
+
+
+@numba.njit(cache=True, nogil=True)
+def _span(start, step, stop, first, last):
+    """Narrow ``[first, last)`` to the integers j with ``0 <= start + j * step < stop``."""
+    if step == 0:
+        if start < 0 or start >= stop:
+            return first, first
+        return first, last
+    if step > 0:
+        low = -(start // step)  # ceil(-start / step)
+        high = (stop - 1 - start) // step + 1
+    else:
+        low = (start - stop) // -step + 1  # start + j*step <= stop - 1
+        high = start // -step + 1  # start + j*step >= 0
+    first = max(first, low)
+    last = max(first, min(last, high))
+    return first, last
+
+
+@numba.njit(cache=True, nogil=True)
+def _fuse_band(log_odds, observed, width, row_start, row_stop, table, sources_lo, sources_obs,
+               l_min, l_max):  # fmt: skip
+    """Fuse target rows ``[row_start, row_stop)``, ``_TILE`` rows at a time (they stay in
+    cache while every map is added): zero them, add every map, clamp."""
+    for chunk_start in range(row_start, row_stop, _TILE):
+        chunk_stop = min(chunk_start + _TILE, row_stop)
+        log_odds[chunk_start * width : chunk_stop * width] = 0.0
+        observed[chunk_start * width : chunk_stop * width] = 0
+        for m in range(table.shape[0]):
+            plan = table[m]
+            rows0, rows1 = max(chunk_start, plan[0]), min(chunk_stop, plan[1])
+            if rows0 < rows1 and plan[2] < plan[3]:
+                _add_block(log_odds, observed, width, rows0, rows1, plan[2], plan[3], plan,
+                           sources_lo[m], sources_obs[m])  # fmt: skip
+        chunk = log_odds[chunk_start * width : chunk_stop * width]
+        for index in range(chunk.size):
+            value = chunk[index]
+            chunk[index] = l_min if value < l_min else (l_max if value > l_max else value)
