@@ -10,6 +10,7 @@ import logging
 import math
 from dataclasses import dataclass, field
 from importlib import resources
+from operator import itemgetter
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -33,6 +34,10 @@ _WHEEL_JOINTS = (0, 1)
 _CASTER_LINK = 2
 _WHEEL_TORQUE_NM = 1.5
 _RELEASE_M = 0.01
+_BODY_ID = itemgetter(0)
+"""A rayTestBatch result's hit body id (-1: no hit)."""
+_HIT_FRACTION = itemgetter(2)
+"""A rayTestBatch result's hit fraction along the ray."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -292,10 +297,9 @@ class PyBulletSim:
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)
         results = pybullet.rayTestBatch(starts, ends, numThreads=0, physicsClientId=self._client)
-        hit = np.fromiter((result[0] >= 0 for result in results), dtype=bool, count=len(results))
-        fraction = np.fromiter(
-            (result[2] for result in results), dtype=np.float64, count=len(results)
-        )
+        # itemgetter keeps the per-ray loop in C (a generator expression doubled this step)
+        hit = np.fromiter(map(_BODY_ID, results), dtype=np.int64, count=len(results)) >= 0
+        fraction = np.fromiter(map(_HIT_FRACTION, results), dtype=np.float64, count=len(results))
         ranges = ranges_from_fractions(lidar, fraction, hit, self._rng).reshape(len(names), -1)
         angles = lidar.angles()
         for index, name in enumerate(names):

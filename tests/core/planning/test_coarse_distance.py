@@ -23,6 +23,17 @@ def test_max_pool_keeps_every_obstacle():
     assert max_pool(cost, 1) is cost
 
 
+@pytest.mark.parametrize("factor", [2, 3, 4])
+def test_max_pool_is_the_block_maximum(factor: int) -> None:
+    cost = np.random.default_rng(factor).integers(0, 200, (31, 46), dtype=np.uint8)
+    pooled = max_pool(cost, factor)
+    for row in range(pooled.shape[0]):
+        for col in range(pooled.shape[1]):
+            block = cost[row * factor : (row + 1) * factor, col * factor : (col + 1) * factor]
+            full = block.shape == (factor, factor)
+            assert pooled[row, col] == (block.max() if full else 255)
+
+
 def test_distances_follow_the_exact_field_closely():
     rng = np.random.default_rng(5)
     for _ in range(10):
