@@ -54,8 +54,8 @@ _FRACTION_BITS = 32
 """Fractional bits of the fixed-point source coordinates."""
 
 _TILE = 64
-"""Cells per side of the target tiles the kernels visit: a tile of the fused grid and the
-source cells under it stay in cache while every map is added into it."""
+"""Rows of the fused grid built at a time (they stay in cache while every map is added), and
+cells per side of the tiles a map is added in (the source cells under a tile stay in cache)."""
 
 _PARAMETERS = 12
 """Entries of a plan's parameter row (see :meth:`WarpPlan.parameters`)."""
@@ -64,6 +64,8 @@ _PARAMETERS = 12
 @dataclass(frozen=True, slots=True)
 class WarpPlan:
     """Nearest-neighbour resampling of one robot grid onto a window of a shared-frame grid.
+
+    A plan is a dozen numbers (no per-cell arrays), so it is made afresh for every merge.
 
     Attributes
     ----------
@@ -215,8 +217,8 @@ def fuse_warped(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum warped log-odds and OR warped observed masks of several maps, clamped.
 
-    The fused grid is built tile by tile, every map added into a tile while it is in cache,
-    in row bands on the kernel threads.
+    The fused grid is built ``_TILE`` rows at a time, every map added into them while they are
+    in cache, in row bands on the kernel threads (the same result as in one thread).
 
     Parameters
     ----------
