@@ -297,7 +297,7 @@ class PyBulletSim:
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)
         results = pybullet.rayTestBatch(starts, ends, numThreads=0, physicsClientId=self._client)
-        # itemgetter keeps the per-ray loop in C (a generator expression doubled this step)
+        # itemgetter keeps the per-ray loop in C (generator expressions took a fifth of a sweep)
         hit = np.fromiter(map(_BODY_ID, results), dtype=np.int64, count=len(results)) >= 0
         fraction = np.fromiter(map(_HIT_FRACTION, results), dtype=np.float64, count=len(results))
         ranges = ranges_from_fractions(lidar, fraction, hit, self._rng).reshape(len(names), -1)
