@@ -1,0 +1,16 @@
+"""Navigation tasks: their states and value objects, and the checks a goal must pass."""
+
+from __future__ import annotations
+
+from fleetd.core.tasks.goals import check_finite_goal, check_goal
+from fleetd.core.tasks.model import Assignment, Recovery, Task, TaskError, TaskStatus
+
+__all__ = [
+    "Assignment",
+    "Recovery",
+    "Task",
+    "TaskError",
+    "TaskStatus",
+    "check_finite_goal",
+    "check_goal",
+]
