@@ -140,7 +140,7 @@ def build_robot_costmap(config: FleetConfig) -> RobotCostmap:
 
 
 def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
-    """A navigator with the configured planner plugin and controller."""
+    """A navigator with the configured planner and smoother plugins and controller."""
     planner_name = config.planning.planner
     planner = plugins.planners.create(planner_name, config.plugin_options(planner_name))
     controller = config.controller
@@ -163,7 +163,8 @@ def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
     return Navigator(
         planner,
         follower,
-        NavigatorSettings(
+        smoother=plugins.create_smoother(config),
+        settings=NavigatorSettings(
             replan_period_s=config.planning.replan_period_s,
             progress_timeout_s=navigation.progress_timeout_s,
             progress_min_distance_m=navigation.progress_min_distance_m,

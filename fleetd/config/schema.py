@@ -139,6 +139,9 @@ class PlanningConfig:
     """[planning]: the global path planner."""
 
     planner: str = setting("astar", "name of the installed planner plugin")
+    smoother: str = setting(
+        "bspline", "name of the installed path smoother plugin; empty for unsmoothed paths"
+    )
     timeout_s: float = setting(1.0, "planning time budget per request, s", min=0.001, max=600.0)
     replan_period_s: float = setting(
         2.0, "interval between replans of an active goal, s", min=0.1, max=3600.0

@@ -9,7 +9,7 @@ cheap: they only hand over factories; the work happens in the objects those fact
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from fleetd.plugins.markers import hookspec
 
@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from fleetd.core.exploration.protocol import ExplorationStrategy
     from fleetd.core.merging.maps import MapMerger
     from fleetd.core.planning.protocol import Planner
+    from fleetd.core.planning.smoothing import PathSmoother
     from fleetd.plugins.protocols import Register
 
 
@@ -66,12 +67,11 @@ def fleetd_register_allocators(register: Register[Allocator]) -> None:
 
 
 @hookspec
-def fleetd_register_smoothers(register: Register[Any]) -> None:
+def fleetd_register_smoothers(register: Register[PathSmoother]) -> None:
     """Called by PluginManager.load() at start-up to collect path smoother factories.
 
     Parameters
     ----------
-    register : Callable[[str, Callable[[Mapping[str, Any]], Any]], None]
+    register : Callable[[str, Callable[[Mapping[str, Any]], PathSmoother]], None]
         Call ``register("bspline", BSplineSmoother)`` once per smoother the plugin provides.
-        (There is no smoother Protocol in ``fleetd.core`` yet, so smoothers are typed ``Any``.)
     """

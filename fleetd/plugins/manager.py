@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from fleetd.core.exploration.protocol import ExplorationStrategy
     from fleetd.core.merging.maps import MapMerger
     from fleetd.core.planning.protocol import Planner
+    from fleetd.core.planning.smoothing import PathSmoother
     from fleetd.plugins.protocols import PluginFactory
 
 __all__ = [
@@ -52,6 +53,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "plugins_builtin.hungarian",
     "plugins_builtin.greedy",
     "plugins_builtin.nearest",
+    "plugins_builtin.bspline",
 )
 """Modules of the built-in plugins, imported by name (a missing one is skipped)."""
 
@@ -81,7 +83,7 @@ _ROLES: tuple[_Role, ...] = (
     _Role(
         "allocator", "allocator", "allocators", "fleetd_register_allocators", "allocation.allocator"
     ),
-    _Role("smoother", "smoother", "smoothers", "fleetd_register_smoothers", None),
+    _Role("smoother", "smoother", "smoothers", "fleetd_register_smoothers", "planning.smoother"),
 )
 
 ROLES: tuple[str, ...] = tuple(role.name for role in _ROLES)
@@ -149,7 +151,7 @@ class PluginManager:
         self.planners: PluginRegistry[Planner] = _new_registry("planner")
         self.mergers: PluginRegistry[MapMerger] = _new_registry("merger")
         self.allocators: PluginRegistry[Allocator] = _new_registry("allocator")
-        self.smoothers: PluginRegistry[Any] = _new_registry("smoother")
+        self.smoothers: PluginRegistry[PathSmoother] = _new_registry("smoother")
         self._pm = pluggy.PluginManager(PROJECT_NAME)
         self._pm.add_hookspecs(hookspecs)
         self._sources: dict[str, str] = {}
@@ -359,6 +361,8 @@ class PluginManager:
                 continue
             section, key = role.config_key.split(".")
             chosen = getattr(getattr(config, section), key)
+            if role.name == "smoother" and not chosen:
+                continue  # an empty planning.smoother turns smoothing off
             registry = self.registry(role.name)
             if chosen not in registry:
                 installed = ", ".join(registry.names()) or "none"
@@ -397,3 +401,10 @@ class PluginManager:
         """Build the allocator ``allocation.allocator`` names, with its plugin options."""
         name = config.allocation.allocator
         return self.allocators.create(name, config.plugin_options(name))
+
+    def create_smoother(self, config: FleetConfig) -> PathSmoother | None:
+        """Build the smoother ``planning.smoother`` names; None when it is empty (no smoothing)."""
+        name = config.planning.smoother
+        if not name:
+            return None
+        return self.smoothers.create(name, config.plugin_options(name))

@@ -19,7 +19,7 @@ from fleetd.store.rows import TASK_COLUMNS, format_pose, format_timestamp, task_
 if TYPE_CHECKING:
     import aiosqlite
 
-    from fleetd.core.tasks.model import Assignment
+    from fleetd.core.tasks.model import TaskAssignment
     from fleetd.store.lock import DatabaseLock
 
 logger = logging.getLogger(__name__)
@@ -328,7 +328,7 @@ class TaskStore:
                 raise TaskError("bot", f"{bot} holds active task {held[0][0]}; finish it first")
             await db.execute("INSERT OR IGNORE INTO AvailableBots (namespace) VALUES (?)", (bot,))
 
-    async def assign(self, assignments: Sequence[Assignment]) -> list[Task]:
+    async def assign(self, assignments: Sequence[TaskAssignment]) -> list[Task]:
         """Give pending tasks to available robots, all in one transaction.
 
         Raises

@@ -32,6 +32,7 @@ SAMPLE_SELECTION = {
     "planning.planner": "sample-planner",
     "merging.merger": "sample-merger",
     "allocation.allocator": "sample-allocator",
+    "planning.smoother": "sample-smoother",
 }
 
 
@@ -136,6 +137,8 @@ def test_factories_receive_the_plugin_options_of_the_config():
     assert manager.create_exploration_strategy(config).options == {}
     assert manager.create_merger(config).name == "sample-merger"
     assert manager.create_allocator(config).name == "sample-allocator"
+    assert manager.create_smoother(config).name == "sample-smoother"
+    assert manager.create_smoother(config.with_overrides({"planning.smoother": ""})) is None
     with pytest.raises(PluginError) as caught:
         manager.create_planner(config.with_overrides({"plugins.sample-planner.colour": "red"}))
     assert str(caught.value) == (
@@ -468,6 +471,7 @@ def test_every_hook_spec_is_prefixed_typed_and_says_who_calls_it():
     from fleetd.core.exploration.protocol import ExplorationStrategy
     from fleetd.core.merging.maps import MapMerger
     from fleetd.core.planning.protocol import Planner
+    from fleetd.core.planning.smoothing import PathSmoother
     from fleetd.plugins.protocols import Register
 
     # The names hookspecs.py imports under TYPE_CHECKING must exist, so its hints resolve.
@@ -477,6 +481,7 @@ def test_every_hook_spec_is_prefixed_typed_and_says_who_calls_it():
         "ExplorationStrategy": ExplorationStrategy,
         "MapMerger": MapMerger,
         "Planner": Planner,
+        "PathSmoother": PathSmoother,
         "Register": Register,
     }
     specs = {

@@ -12,7 +12,7 @@ import random
 import sys
 
 from fleetd.core.geometry import Pose2D
-from fleetd.core.tasks import Assignment, TaskStatus
+from fleetd.core.tasks import TaskAssignment, TaskStatus
 from fleetd.store import TaskStore
 
 
@@ -45,7 +45,7 @@ async def _drive(path: str, seed: int, bots: list[str]) -> None:
             pairs = list(zip(pending, available, strict=False))[: rng.randint(1, 3)]
             await store.assign(
                 [
-                    Assignment(task.id, bot, Pose2D(rng.random(), rng.random()))
+                    TaskAssignment(task.id, bot, Pose2D(rng.random(), rng.random()))
                     for task, bot in pairs
                 ]
             )

@@ -8,7 +8,7 @@ import sqlite3
 import pytest
 
 from fleetd.core.geometry import Pose2D
-from fleetd.core.tasks import Assignment, TaskError, TaskStatus
+from fleetd.core.tasks import TaskAssignment, TaskError, TaskStatus
 from fleetd.store import TaskStore
 
 
@@ -52,7 +52,7 @@ async def test_pending_order_is_priority_then_age(store):
 async def test_a_task_keeps_its_id_through_assignment_and_completion(store):
     task = await store.submit(3.0, 4.0)
     pose = Pose2D(0.5, 0.25, 1.0)
-    [active] = await store.assign([Assignment(task.id, "bot1", pose)])
+    [active] = await store.assign([TaskAssignment(task.id, "bot1", pose)])
     assert (active.id, active.status, active.bot) == (task.id, TaskStatus.ACTIVE, "bot1")
     assert active.bot_initial_pose == pose
     assert "bot1" not in await store.available_bots()
@@ -83,8 +83,8 @@ async def test_assignment_is_all_or_nothing(store):
     with pytest.raises(TaskError, match=f"task {second.id}.*canceled"):
         await store.assign(
             [
-                Assignment(first.id, "bot0", Pose2D(0, 0)),
-                Assignment(second.id, "bot1", Pose2D(0, 0)),
+                TaskAssignment(first.id, "bot0", Pose2D(0, 0)),
+                TaskAssignment(second.id, "bot1", Pose2D(0, 0)),
             ]
         )
     assert (await store.get(first.id)).status is TaskStatus.PENDING
@@ -93,14 +93,17 @@ async def test_assignment_is_all_or_nothing(store):
 
 async def test_assignment_refuses_busy_unknown_and_repeated_robots(store):
     one, two = await store.submit(0.0, 0.0), await store.submit(1.0, 0.0)
-    await store.assign([Assignment(one.id, "bot0", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(one.id, "bot0", Pose2D(0, 0))])
     with pytest.raises(TaskError, match="bot0 is not available"):
-        await store.assign([Assignment(two.id, "bot0", Pose2D(0, 0))])
+        await store.assign([TaskAssignment(two.id, "bot0", Pose2D(0, 0))])
     with pytest.raises(TaskError, match="ghost is not available"):
-        await store.assign([Assignment(two.id, "ghost", Pose2D(0, 0))])
+        await store.assign([TaskAssignment(two.id, "ghost", Pose2D(0, 0))])
     with pytest.raises(TaskError, match="named twice"):
         await store.assign(
-            [Assignment(two.id, "bot1", Pose2D(0, 0)), Assignment(two.id, "bot2", Pose2D(0, 0))]
+            [
+                TaskAssignment(two.id, "bot1", Pose2D(0, 0)),
+                TaskAssignment(two.id, "bot2", Pose2D(0, 0)),
+            ]
         )
     assert (await store.get(two.id)).status is TaskStatus.PENDING
 
@@ -108,7 +111,7 @@ async def test_assignment_refuses_busy_unknown_and_repeated_robots(store):
 async def test_requeue_counts_attempts_then_fails_with_the_code(store):
     task = await store.submit(2.0, 2.0)
     for attempt in (1, 2):
-        await store.assign([Assignment(task.id, "bot0", Pose2D(0, 0))])
+        await store.assign([TaskAssignment(task.id, "bot0", Pose2D(0, 0))])
         back = await store.requeue(task.id, error_code=105, message="no progress", max_attempts=3)
         assert (back.status, back.attempts, back.message) == (
             TaskStatus.PENDING,
@@ -116,7 +119,7 @@ async def test_requeue_counts_attempts_then_fails_with_the_code(store):
             "no progress",
         )
         assert "bot0" in await store.available_bots()
-    await store.assign([Assignment(task.id, "bot2", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(task.id, "bot2", Pose2D(0, 0))])
     failed = await store.requeue(
         task.id, error_code=105, message="no progress", max_attempts=3, bot_available=False
     )
@@ -132,19 +135,19 @@ async def test_requeue_counts_attempts_then_fails_with_the_code(store):
 
 async def test_requeued_task_goes_to_another_robot(store):
     task = await store.submit(2.0, 2.0)
-    await store.assign([Assignment(task.id, "bot0", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(task.id, "bot0", Pose2D(0, 0))])
     await store.requeue(
         task.id, error_code=105, message="bot0 stuck", max_attempts=3, bot_available=False
     )
     assert "bot0" not in await store.available_bots()
-    [again] = await store.assign([Assignment(task.id, "bot1", Pose2D(1, 1))])
+    [again] = await store.assign([TaskAssignment(task.id, "bot1", Pose2D(1, 1))])
     assert (again.bot, again.attempts) == ("bot1", 1)
 
 
 async def test_cancel_pending_and_active_tasks(store):
     waiting = await store.submit(0.0, 0.0)
     driving = await store.submit(1.0, 0.0)
-    await store.assign([Assignment(driving.id, "bot2", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(driving.id, "bot2", Pose2D(0, 0))])
     canceled = await store.cancel(waiting.id)
     assert (canceled.status, canceled.bot) == (TaskStatus.CANCELED, None)
     assert _table_of(store.path, waiting.id) == ["Withdrawn"]
@@ -200,7 +203,7 @@ async def test_bad_submissions_name_the_field_and_change_nothing(store, argument
 
 async def test_a_key_makes_submission_idempotent(store):
     first = await store.submit(1.0, 2.0, key="client-7")
-    await store.assign([Assignment(first.id, "bot0", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(first.id, "bot0", Pose2D(0, 0))])
     again = await store.submit(1.0, 2.0, key="client-7")
     assert (again.id, again.status) == (first.id, TaskStatus.ACTIVE)
     with pytest.raises(TaskError, match="already used by task"):
@@ -221,7 +224,10 @@ async def test_restart_requeues_tasks_of_missing_robots_and_resumes_the_others(t
     await queue.register_bots(["bot0", "bot1"])
     kept, orphaned = await queue.submit(0.0, 0.0), await queue.submit(1.0, 1.0)
     await queue.assign(
-        [Assignment(kept.id, "bot0", Pose2D(0, 0)), Assignment(orphaned.id, "bot1", Pose2D(0, 0))]
+        [
+            TaskAssignment(kept.id, "bot0", Pose2D(0, 0)),
+            TaskAssignment(orphaned.id, "bot1", Pose2D(0, 0)),
+        ]
     )
     await queue.close()
 
@@ -244,8 +250,8 @@ async def test_fault_switch_takes_a_robot_out_of_the_pool(store):
     assert await store.available_bots() == ["bot0", "bot2"]
     task = await store.submit(0.0, 0.0)
     with pytest.raises(TaskError, match="bot1 is not available"):
-        await store.assign([Assignment(task.id, "bot1", Pose2D(0, 0))])
-    await store.assign([Assignment(task.id, "bot0", Pose2D(0, 0))])
+        await store.assign([TaskAssignment(task.id, "bot1", Pose2D(0, 0))])
+    await store.assign([TaskAssignment(task.id, "bot0", Pose2D(0, 0))])
     with pytest.raises(TaskError, match="holds active task"):
         await store.set_available("bot0", True)
     await store.set_available("bot1", True)

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
     from fleetd.core.planning.protocol import Planner
     from fleetd.core.planning.result import PlanResult
+    from fleetd.core.planning.smoothing import PathSmoother, SmoothResult
 
 logger = logging.getLogger(__name__)
 
@@ -69,6 +70,8 @@ class Navigator:
         The path follower.
     settings : NavigatorSettings
         Limits.
+    smoother : PathSmoother or None
+        Smooths every plan before the controller follows it; None follows plans as planned.
     """
 
     def __init__(
@@ -76,10 +79,13 @@ class Navigator:
         planner: Planner,
         controller: RegulatedPurePursuit | None = None,
         settings: NavigatorSettings | None = None,
+        smoother: PathSmoother | None = None,
     ) -> None:
         self.planner = planner
         self.controller = controller or RegulatedPurePursuit()
         self.settings = settings or NavigatorSettings()
+        self.smoother = smoother
+        self.last_smoothing: SmoothResult | None = None
         self.status = NavStatus.IDLE
         self.goal: Pose2D | None = None
         self.last_result: NavResult | None = None
@@ -190,7 +196,11 @@ class Navigator:
         result = self.planner.plan(costmap, pose, goal, timeout_s=self.settings.planner_timeout_s)
         self.last_plan = result
         if result.ok:
-            self.controller.set_path(result.path_xy)
+            path = result.path_xy
+            if self.smoother is not None:
+                self.last_smoothing = self.smoother.smooth(path, costmap)
+                path = self.last_smoothing.path_xy
+            self.controller.set_path(path)
             self._plan_failures = 0
             self._replan_requested = False
             self._replans += 1

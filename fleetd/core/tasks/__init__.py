@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from fleetd.core.tasks.goals import check_finite_goal, check_goal
-from fleetd.core.tasks.model import Assignment, Recovery, Task, TaskError, TaskStatus
+from fleetd.core.tasks.model import Recovery, Task, TaskAssignment, TaskError, TaskStatus
 
 __all__ = [
-    "Assignment",
     "Recovery",
     "Task",
+    "TaskAssignment",
     "TaskError",
     "TaskStatus",
     "check_finite_goal",

@@ -107,7 +107,7 @@ class Task:
 
 
 @dataclass(frozen=True, slots=True)
-class Assignment:
+class TaskAssignment:
     """One robot given one pending task by an allocation cycle.
 
     Attributes
