@@ -23,6 +23,7 @@ from fleetd.core.metrics.coverage import CoverageReference
 from fleetd.core.navigation.collision_monitor import CollisionMonitorSettings
 from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.navigation.recovery import RecoverySettings
 from fleetd.core.planning.gridsearch import warm_up
 from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
@@ -171,6 +172,9 @@ def build_navigator(config: FleetConfig, plugins: PluginManager) -> Navigator:
             max_planning_failures=navigation.max_replans,
             planner_timeout_s=config.planning.timeout_s,
             goal_relax_radius_m=_EXPLORATION_GOAL_RELAX_M,
+            recovery=RecoverySettings(
+                max_recoveries=navigation.max_recoveries, wait_s=navigation.recovery_wait_s
+            ),
         ),
     )
 

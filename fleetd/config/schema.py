@@ -182,7 +182,16 @@ class NavigationConfig:
     progress_min_distance_m: float = setting(
         0.1, "distance the robot must travel to count as progress, m", min=0.0, max=10.0
     )
-    max_replans: int = setting(8, "replans before a goal is abandoned", min=0, max=1000)
+    max_replans: int = setting(
+        8, "consecutive failed replans before a recovery behaviour runs", min=0, max=1000
+    )
+    max_recoveries: int = setting(
+        4,
+        "recoveries (clear costmap, spin, back up, wait, in turn) before a goal fails",
+        min=0,
+        max=100,
+    )
+    recovery_wait_s: float = setting(3.0, "standstill of the wait recovery, s", min=0.0, max=600.0)
     collision_monitor: bool = setting(
         True, "slow commands that would bring the body too close to a laser return"
     )

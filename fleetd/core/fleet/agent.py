@@ -118,6 +118,7 @@ class RobotAgent:
     def __post_init__(self) -> None:
         if self.known_start and self.frame_in_shared is None:
             self.frame_in_shared = self.start_in_world
+        self.navigator.clear_obstacles = self.costmap.clear_obstacles
 
     @property
     def shared_pose(self) -> Pose2D | None:

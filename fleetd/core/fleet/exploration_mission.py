@@ -18,6 +18,7 @@ from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationVie
 from fleetd.core.fleet.solo import SoloExploration
 from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.metrics.coverage import CoverageLog
+from fleetd.core.navigation.navigator import GoalOptions
 from fleetd.core.navigation.result import NavStatus
 
 if TYPE_CHECKING:
@@ -34,6 +35,8 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 _IDLE_DECISION_INTERVAL_S = 0.5
+_FRONTIER_GOAL = GoalOptions(max_recoveries=0)
+"""A frontier goal that fails is blacklisted and another chosen: no recoveries for it."""
 
 
 class MissionPhase(Enum):
@@ -335,7 +338,7 @@ class ExplorationMission:
             if self.traffic.is_yielding(name):
                 continue
             agent = agents[name]
-            agent.navigator.start(goal, now, agent.working_pose)
+            agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.geometry import Pose2D
+from fleetd.core.navigation.navigator import GoalOptions
 from fleetd.core.navigation.result import NavStatus
 from fleetd.core.planning.gridsearch import dijkstra_field
 
@@ -35,6 +36,11 @@ class _Yield:
     resume_goal: Pose2D | None
     started_s: float
     holding: bool = False
+    resume_options: GoalOptions | None = None
+
+
+_GIVE_WAY_GOAL = GoalOptions(relax_radius_m=0.0, max_recoveries=0)
+"""A give-way spot is a short hop; if it fails the robot simply holds where it is."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,7 +123,9 @@ class TrafficManager:
             lookahead_m=self.settings.lookahead_m,
         )
         resume = yielder.navigator.goal if yielder.navigator.active else None
-        self.yielding[yielder.name] = _Yield(keeper.name, resume, now_s)
+        self.yielding[yielder.name] = _Yield(
+            keeper.name, resume, now_s, resume_options=yielder.navigator.goal_options
+        )
         self.give_ways += 1
         if spot is None:
             logger.debug("%s: no spot to give way to %s; waiting", yielder.name, keeper.name)
@@ -125,7 +133,7 @@ class TrafficManager:
             self.yielding[yielder.name].holding = True
             return
         logger.debug("%s gives way to %s at %s", yielder.name, keeper.name, spot)
-        yielder.navigator.start(spot, now_s, yielder.working_pose)
+        yielder.navigator.start(spot, now_s, yielder.working_pose, _GIVE_WAY_GOAL)
 
     @staticmethod
     def _intended_route(keeper: RobotAgent) -> np.ndarray:
@@ -155,7 +163,9 @@ class TrafficManager:
             navigator.cancel(now_s, "give-way over")
             navigator.status = NavStatus.IDLE
             if state.resume_goal is not None:
-                navigator.start(state.resume_goal, now_s, yielder.working_pose)
+                navigator.start(
+                    state.resume_goal, now_s, yielder.working_pose, state.resume_options
+                )
 
 
 def _path_near(path_xy: np.ndarray, pose: Pose2D, clearance_m: float, lookahead_m: float) -> bool:

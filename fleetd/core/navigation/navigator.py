@@ -3,16 +3,24 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from fleetd.core.geometry import Pose2D
 from fleetd.core.navigation.controller import FollowStatus, RegulatedPurePursuit
 from fleetd.core.navigation.goal_relax import nearest_passable
+from fleetd.core.navigation.recovery import (
+    RecoveryKind,
+    RecoverySettings,
+    RunningRecovery,
+    begin_recovery,
+)
 from fleetd.core.navigation.result import FollowErrorCode, NavResult, NavStatus
 from fleetd.core.planning.result import PlanStatus
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from fleetd.core.costmap.values import Costmap
     from fleetd.core.planning.protocol import Planner
     from fleetd.core.planning.result import PlanResult
@@ -46,6 +54,9 @@ class NavigatorSettings:
     goal_relax_radius_m : float
         When the goal cell is not passable, plan to the nearest passable cell within this
         radius instead (0 keeps goals strict, as NavigateToPose does; exploration relaxes them).
+    recovery : RecoverySettings
+        The recoveries run in turn on a recoverable failure (no progress, repeated planning
+        failures) before the goal fails; ``max_recoveries`` is the default per goal.
     """
 
     replan_period_s: float = 2.0
@@ -57,6 +68,23 @@ class NavigatorSettings:
     backup_speed_mps: float = -0.08
     backup_duration_s: float = 1.5
     goal_relax_radius_m: float = 0.0
+    recovery: RecoverySettings = field(default_factory=RecoverySettings)
+
+
+@dataclass(frozen=True, slots=True)
+class GoalOptions:
+    """Per-goal overrides of :class:`NavigatorSettings` (None keeps the setting).
+
+    Attributes
+    ----------
+    relax_radius_m : float or None
+        Plan to the nearest passable cell within this radius of a blocked goal.
+    max_recoveries : int or None
+        Recoveries allowed for this goal.
+    """
+
+    relax_radius_m: float | None = None
+    max_recoveries: int | None = None
 
 
 class Navigator:
@@ -86,6 +114,10 @@ class Navigator:
         self.settings = settings or NavigatorSettings()
         self.smoother = smoother
         self.last_smoothing: SmoothResult | None = None
+        self.clear_obstacles: Callable[[], None] | None = None
+        """Called by the ``CLEAR_COSTMAP`` recovery: drop the robot's obstacle marks."""
+        self.goal_options = GoalOptions()
+        """The options the current (or last) goal was started with."""
         self.status = NavStatus.IDLE
         self.goal: Pose2D | None = None
         self.last_result: NavResult | None = None
@@ -104,17 +136,32 @@ class Navigator:
         self._recoveries = 0
         self._replans = 0
         self._stuck_since_s: float | None = None
+        self._relax_radius_m = self.settings.goal_relax_radius_m
+        self._recoveries_left = self.settings.recovery.max_recoveries
+        self._next_recovery = 0
+        self._running: RunningRecovery | None = None
 
     # -- goal lifecycle -------------------------------------------------------------------------
 
-    def start(self, goal: Pose2D, now_s: float, pose: Pose2D) -> None:
-        """Accept a new goal, replacing any active one (which is reported canceled)."""
+    def start(
+        self, goal: Pose2D, now_s: float, pose: Pose2D, options: GoalOptions | None = None
+    ) -> None:
+        """Accept a new goal, replacing any active one (which is reported canceled).
+
+        ``options`` override the settings for this goal (exploration relaxes goals and skips
+        recoveries: a failed frontier is simply dropped for another).
+        """
         if self.status is NavStatus.ACTIVE:
             self._finish(NavStatus.CANCELED, 0, "NONE", "preempted by a new goal", now_s)
         self.goal = goal
         self.status = NavStatus.ACTIVE
         self.controller.clear()
         self._reset_goal_state(now_s, pose)
+        self.goal_options = options or GoalOptions()
+        if self.goal_options.relax_radius_m is not None:
+            self._relax_radius_m = self.goal_options.relax_radius_m
+        if self.goal_options.max_recoveries is not None:
+            self._recoveries_left = self.goal_options.max_recoveries
 
     def cancel(self, now_s: float, reason: str = "canceled") -> None:
         """Cancel the active goal, if any."""
@@ -142,14 +189,18 @@ class Navigator:
         self._track_distance(pose)
         if now_s < self._backup_until_s:
             return self.settings.backup_speed_mps, 0.0
+        if self._running is not None:
+            if now_s < self._running.until_s:
+                return self._running.linear, self._running.angular
+            self._end_recovery(now_s, pose)
         if self._progress_failed(now_s, pose):
-            self._finish(
-                NavStatus.FAILED,
+            self._recover_or_fail(
+                now_s,
+                pose,
                 FollowErrorCode.FAILED_TO_MAKE_PROGRESS,
                 FollowErrorCode.FAILED_TO_MAKE_PROGRESS.name,
                 f"moved less than {self.settings.progress_min_distance_m} m in "
                 f"{self.settings.progress_timeout_s} s",
-                now_s,
             )
             return 0.0, 0.0
         due = now_s - self._last_plan_s >= self.settings.replan_period_s
@@ -170,7 +221,7 @@ class Navigator:
 
     def _stuck(self, now_s: float) -> tuple[float, float]:
         """Stop this cycle, remembering since when the robot could not drive."""
-        if self._stuck_since_s is None:
+        if self._stuck_since_s is None and self._running is None:
             self._stuck_since_s = now_s
         return 0.0, 0.0
 
@@ -191,8 +242,8 @@ class Navigator:
         assert self.goal is not None
         self._last_plan_s = now_s
         goal = self.goal
-        if self.settings.goal_relax_radius_m > 0.0:
-            goal = nearest_passable(costmap, goal, self.settings.goal_relax_radius_m) or goal
+        if self._relax_radius_m > 0.0:
+            goal = nearest_passable(costmap, goal, self._relax_radius_m) or goal
         result = self.planner.plan(costmap, pose, goal, timeout_s=self.settings.planner_timeout_s)
         self.last_plan = result
         if result.ok:
@@ -207,12 +258,14 @@ class Navigator:
             return True
         self._plan_failures += 1
         self.controller.clear()
-        if (
-            result.status in _FATAL_PLAN_CODES
-            or self._plan_failures > self.settings.max_planning_failures
-        ):
+        if result.status in _FATAL_PLAN_CODES:
             self._finish(
                 NavStatus.FAILED, int(result.status), result.status.name, result.message, now_s
+            )
+            return False
+        if self._plan_failures > self.settings.max_planning_failures:
+            self._recover_or_fail(
+                now_s, pose, int(result.status), result.status.name, result.message
             )
             return False
         if result.status is PlanStatus.START_OCCUPIED:
@@ -221,6 +274,41 @@ class Navigator:
             self._backup_until_s = now_s + self.settings.backup_duration_s
         self._replan_requested = True
         return False
+
+    def _recover_or_fail(
+        self, now_s: float, pose: Pose2D, code: int, name: str, message: str
+    ) -> None:
+        """Run the next recovery behaviour, or fail the goal once none is left."""
+        sequence = self.settings.recovery.sequence
+        if self._recoveries_left <= 0 or not sequence:
+            tried = f" after {self._recoveries} recovery(ies)" if self._recoveries else ""
+            self._finish(NavStatus.FAILED, code, name, f"{message}{tried}", now_s)
+            return
+        kind = sequence[self._next_recovery % len(sequence)]
+        self._next_recovery += 1
+        self._recoveries_left -= 1
+        self._recoveries += 1
+        logger.debug("recovery %s after %s: %s", kind.value, name, message)
+        self.controller.clear()
+        if kind is RecoveryKind.CLEAR_COSTMAP and self.clear_obstacles is not None:
+            self.clear_obstacles()
+        self._running = begin_recovery(kind, now_s, self.settings.recovery)
+        if self._running.until_s <= now_s:
+            self._end_recovery(now_s, pose)
+
+    def _end_recovery(self, now_s: float, pose: Pose2D) -> None:
+        """A recovery finished: plan afresh and give the robot a new progress window."""
+        self._running = None
+        self._plan_failures = 0
+        self._replan_requested = True
+        self._last_plan_s = -1e9
+        self._progress_anchor = (now_s, pose)
+        self._stuck_since_s = None
+
+    @property
+    def recovering(self) -> RecoveryKind | None:
+        """The recovery behaviour running now, if any."""
+        return None if self._running is None else self._running.kind
 
     def _track_distance(self, pose: Pose2D) -> None:
         if self._last_pose is not None:

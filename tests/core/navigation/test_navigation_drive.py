@@ -7,9 +7,10 @@ import pytest
 
 from fleetd.core.costmap.inflation_layer import InflationLayer
 from fleetd.core.costmap.layered import LayeredCostmap
-from fleetd.core.geometry import Pose2D
+from fleetd.core.geometry import Pose2D, wrap_angle
 from fleetd.core.grid import GridSpec
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.navigation.recovery import RecoveryKind, RecoverySettings
 from fleetd.core.navigation.result import FollowErrorCode, NavStatus
 from fleetd.core.planning.result import PlanStatus
 from fleetd.core.sim.pybullet_sim import PyBulletSim
@@ -82,16 +83,50 @@ def test_goal_inside_a_wall_fails_at_once_with_goal_occupied(world_and_costmap):
         assert sim.time_s < 1.0
 
 
-def test_unmapped_obstacle_ends_in_no_progress_not_a_hang(world_and_costmap):
-    world, costmap = world_and_costmap
+def _walled_in(world: OccupancyMap) -> OccupancyMap:
+    """The two rooms with a block the robot's map lacks, across its way to x = -0.5 m."""
     blocked = np.array(world.occupancy)
     rows, cols = world.spec.world_to_cell(np.array([-1.2]), np.array([-1.0]))
-    blocked[rows[0] - 12 : rows[0] + 12, cols[0] - 2 : cols[0] + 2] = 100  # a block the map lacks
-    with PyBulletSim(OccupancyMap(blocked, world.spec)) as sim:
+    blocked[rows[0] - 12 : rows[0] + 12, cols[0] - 2 : cols[0] + 2] = 100
+    return OccupancyMap(blocked, world.spec)
+
+
+@pytest.mark.parametrize("max_recoveries", [0, 4])
+def test_unmapped_obstacle_ends_in_no_progress_after_the_recoveries(
+    world_and_costmap, max_recoveries
+):
+    world, costmap = world_and_costmap
+    with PyBulletSim(_walled_in(world)) as sim:
         sim.add_robot("bot0", Pose2D(-2.3, -1.0, 0.0))
-        settings = NavigatorSettings(progress_timeout_s=5.0)
+        settings = NavigatorSettings(
+            progress_timeout_s=5.0, recovery=RecoverySettings(max_recoveries=max_recoveries)
+        )
         navigator = Navigator(AStarPlanner({}), settings=settings)
-        status = drive(sim, navigator, costmap, Pose2D(-0.5, -1.0, 0.0), limit_s=60.0)
-        assert status is NavStatus.FAILED
-        assert navigator.last_result.error_code == FollowErrorCode.FAILED_TO_MAKE_PROGRESS
-        assert sim.time_s < 30.0
+        cleared = []
+        navigator.clear_obstacles = lambda: cleared.append(sim.time_s)
+        seen = []
+        navigator.start(Pose2D(-0.5, -1.0, 0.0), sim.time_s, sim.true_pose("bot0"))
+        turned = 0.0
+        while navigator.active and sim.time_s < 90.0:
+            before = sim.true_pose("bot0")
+            linear, angular = navigator.update(sim.time_s, before, costmap, CONTROL_DT)
+            if navigator.recovering is not None and navigator.recovering not in seen:
+                seen.append(navigator.recovering)
+            sim.command_velocity("bot0", linear, angular)
+            sim.step(CONTROL_DT)
+            if navigator.recovering is RecoveryKind.SPIN:
+                turned += abs(wrap_angle(sim.true_pose("bot0").theta - before.theta))
+        result = navigator.last_result
+        assert navigator.status is NavStatus.FAILED
+        assert result.error_code == FollowErrorCode.FAILED_TO_MAKE_PROGRESS
+        assert result.recoveries == max_recoveries
+        if max_recoveries == 0:
+            assert sim.time_s < 15.0
+            assert not cleared and not seen
+        else:
+            # clear costmap (instant), then spin, back up and wait, as Nav2's tree orders them
+            assert len(cleared) == 1
+            assert seen == [RecoveryKind.SPIN, RecoveryKind.BACK_UP, RecoveryKind.WAIT]
+            assert turned > 5.0  # most of a full turn
+            assert "after 4 recovery(ies)" in result.message
+            assert sim.time_s < 60.0
