@@ -14,7 +14,7 @@ from fleetd.core.costmap.obstacle_layer import ObstacleLayer
 from fleetd.core.costmap.static_layer import StaticLayer
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.fleet.agent import RobotAgent
-from fleetd.core.fleet.exploration_mission import ExplorationMission, MissionSettings
+from fleetd.core.fleet.mission import FleetMission, MissionSettings
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
 from fleetd.core.localization.pose_source import make_pose_source
@@ -52,7 +52,7 @@ class ExplorationSetup:
     world: OccupancyMap
     sim: PyBulletSim
     agents: list[RobotAgent]
-    mission: ExplorationMission
+    mission: FleetMission
     starts: list[Pose2D]
 
     def close(self) -> None:
@@ -215,8 +215,18 @@ def build_collision_monitor(config: FleetConfig) -> CollisionMonitorSettings | N
     )
 
 
-def build_exploration(config: FleetConfig, plugins: PluginManager) -> ExplorationSetup:
-    """Load the world, spawn the fleet and assemble the exploration mission."""
+def build_exploration(
+    config: FleetConfig,
+    plugins: PluginManager,
+    *,
+    explore: bool = True,
+    serve_tasks: bool = False,
+) -> ExplorationSetup:
+    """Load the world, spawn the fleet and assemble the mission.
+
+    ``explore`` starts by exploring (False: serve tasks at once); ``serve_tasks`` keeps the
+    mission serving tasks once exploration is over instead of completing.
+    """
     world = load_world(config)
     starts = start_poses(config, world)
     # Compile (or load from cache) the grid-search kernels now, not inside the first plan.
@@ -241,10 +251,13 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
         ),
         world.spec,
     )
+    static_costmap = build_static_costmap(config)
+    if not explore:
+        static_costmap.min_extent = world.spec  # tasks may lie beyond the map built so far
     exploration = config.exploration
     strategy_name = config.exploration.strategy
     allocator_name = config.allocation.allocator
-    mission = ExplorationMission(
+    mission = FleetMission(
         backend=sim,
         agents=agents,
         strategy=plugins.exploration_strategies.create(
@@ -252,13 +265,15 @@ def build_exploration(config: FleetConfig, plugins: PluginManager) -> Exploratio
         ),
         merger=merger,
         allocator=plugins.allocators.create(allocator_name, config.plugin_options(allocator_name)),
-        static_costmap=build_static_costmap(config),
+        static_costmap=static_costmap,
         settings=MissionSettings(
             control_hz=config.sim.control_hz,
             until_coverage=exploration.until_coverage,
             max_sim_time_s=config.run.max_sim_time_s,
-            return_to_start=exploration.return_to_start,
+            return_to_start=exploration.return_to_start and not serve_tasks,
             sensor_range_m=config.sim.lidar_range_max,
+            explore=explore,
+            serve_tasks=serve_tasks,
         ),
         reference=reference,
         shared_frame_in_world=None if known_starts else starts[0],

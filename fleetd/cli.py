@@ -32,6 +32,7 @@ _EXPLORE_FLAGS = {
     "until_coverage": "exploration.until_coverage",
     "max_sim_time": "run.max_sim_time_s",
     "out": "run.out_dir",
+    "database": "tasks.database",
 }
 
 
@@ -81,6 +82,29 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--out", help="output directory (map.yaml, map.pgm, coverage.csv)")
     _add_common(explore)
 
+    serve = commands.add_parser(
+        "serve", help="queue the tasks of a CSV file and serve them with the fleet, headless"
+    )
+    serve.add_argument(
+        "--tasks", type=Path, required=True, help="CSV with a header row x,y[,priority]"
+    )
+    serve.add_argument(
+        "--explore-first",
+        action="store_true",
+        help="explore until the map is complete before serving (default: serve at once)",
+    )
+    serve.add_argument("--world", help="built-in world (office, maze, warehouse, cave) or map YAML")
+    serve.add_argument("--robots", type=int, help="number of robots (1..16)")
+    serve.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    serve.add_argument("--allocator", help="allocator plugin (hungarian, greedy)")
+    serve.add_argument("--planner", help="planner plugin")
+    serve.add_argument("--merger", help="map merger plugin")
+    serve.add_argument("--max-sim-time", type=float, help="stop after this many sim seconds")
+    serve.add_argument(
+        "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
+    )
+    _add_common(serve)
+
     plugins = commands.add_parser("plugins", help="list every plugin role and its plugins")
     _add_common(plugins)
     return parser
@@ -113,8 +137,10 @@ def resolve_config(args: argparse.Namespace) -> FleetConfig:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from fleetd.config import ConfigError
+    from fleetd.core.tasks.task_file import TaskFileError
     from fleetd.core.world.errors import WorldError
     from fleetd.plugins.manager import PluginError, PluginManager
+    from fleetd.store.errors import StoreError
 
     try:
         config = resolve_config(args)
@@ -125,10 +151,20 @@ def _dispatch(args: argparse.Namespace) -> int:
 
             return run_plugins(config, plugins, as_json=args.json)
         plugins.validate_selection(config)
+        if args.command == "serve":
+            from fleetd.commands.serve import run_serve
+
+            return run_serve(
+                config,
+                plugins,
+                tasks_file=args.tasks,
+                explore_first=args.explore_first,
+                as_json=args.json,
+            )
         from fleetd.commands.explore import run_explore
 
         return run_explore(config, plugins, as_json=args.json)
-    except (ConfigError, PluginError, WorldError) as error:
+    except (ConfigError, PluginError, WorldError, TaskFileError, StoreError) as error:
         raise UsageError(str(error)) from error
 
 

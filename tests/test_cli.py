@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -90,3 +91,41 @@ def test_explore_json_summary_and_outputs(tmp_path):
     lines = (out / "coverage.csv").read_text(encoding="utf-8").splitlines()
     assert lines[0] == "sim_time_s,coverage"
     assert float(lines[-1].split(",")[1]) == pytest.approx(summary["coverage"], abs=1e-5)
+
+
+@pytest.mark.slow
+def test_serve_json_reports_every_row_and_the_database_agrees(tmp_path):
+    tasks = tmp_path / "tasks.csv"
+    # two goals well clear of the 10 m office's walls, a malformed row and a goal off the map
+    tasks.write_text("x,y,priority\n0.0,0.0,0\n-1.5,3.0,1\nfar,1.0,0\n40.0,0.0,0\n")
+    database = tmp_path / "state" / "tasks.db"
+    result = fleetd(
+        "serve",
+        "--tasks", str(tasks),
+        "--robots", "2",
+        "--set", "world.size_m=10",
+        "--database", str(database),
+        "--max-sim-time", "400",
+        "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    statuses = [(task["line"], task["status"]) for task in summary["tasks"]]
+    assert statuses == [(2, "succeeded"), (3, "succeeded"), (4, "rejected"), (5, "rejected")]
+    assert summary["tasks"][3]["error_code"] == 304
+    assert "x is not a number" in summary["tasks"][2]["message"]
+    assert summary["success_rate"] == 1.0 and summary["collisions"] == 0
+    assert summary["makespan_s"] > 0 and summary["total_distance_m"] > 0
+    for task in summary["tasks"][:2]:
+        assert task["bot"] in ("bot0", "bot1") and task["wait_s"] >= 0 and task["travel_s"] > 0
+    with sqlite3.connect(database) as db:
+        rows = db.execute("SELECT id, status, bot FROM Completed ORDER BY id").fetchall()
+    assert rows == [(task["id"], "succeeded", task["bot"]) for task in summary["tasks"][:2]]
+
+
+def test_serve_without_a_task_file_header_exits_2(tmp_path):
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text("1.0,2.0\n")
+    result = fleetd("serve", "--tasks", str(tasks), "--database", str(tmp_path / "t.db"))
+    assert result.returncode == 2
+    assert "header with columns x,y" in result.stderr

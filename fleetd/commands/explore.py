@@ -17,7 +17,7 @@ from fleetd.core.world.occupancy_map import OccupancyMap
 
 if TYPE_CHECKING:
     from fleetd.config import FleetConfig
-    from fleetd.core.fleet.exploration_mission import ExplorationMission
+    from fleetd.core.fleet.mission import FleetMission
     from fleetd.plugins.manager import PluginManager
 
 logger = logging.getLogger(__name__)
@@ -33,7 +33,7 @@ class ProgressLine:
         self._enabled = enabled and stream.isatty()
         self._last_wall = 0.0
 
-    def update(self, mission: ExplorationMission, started_wall: float, force: bool = False) -> None:
+    def update(self, mission: FleetMission, started_wall: float, force: bool = False) -> None:
         """Redraw the line if enough wall time passed (or ``force``)."""
         if not self._enabled:
             return
@@ -59,7 +59,7 @@ class ProgressLine:
             self._stream.flush()
 
 
-def write_outputs(mission: ExplorationMission, summary: ExplorationSummary, out_dir: Path) -> None:
+def write_outputs(mission: FleetMission, summary: ExplorationSummary, out_dir: Path) -> None:
     """Write map.yaml + map.pgm (merged map), coverage.csv and summary.json to ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     merged = mission.merged

@@ -241,6 +241,38 @@ class AllocationConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class TasksConfig:
+    """[tasks]: the durable task queue and how tasks are served."""
+
+    database: str = setting("", "SQLite file of the task queue; empty: tasks.db in run.state_dir")
+    max_attempts: int = setting(
+        3, "robot runs a task may fail (no progress, robot down) before it fails", min=1, max=100
+    )
+    allocation_period_s: float = setting(
+        1.0, "sim time between allocation cycles while tasks are pending, s", min=0.1, max=600.0
+    )
+    unreachable_timeout_s: float = setting(
+        60.0,
+        "a pending task no robot can reach for this long, once exploration is over, fails, s",
+        min=1.0,
+        max=86400.0,
+    )
+    max_robot_failures: int = setting(
+        2, "failed tasks in a row after which a robot is taken out of service", min=1, max=100
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class FaultsConfig:
+    """[faults]: fault injection for tests and demos (sim time, s)."""
+
+    stuck_bots: tuple[str, ...] = setting((), "robots whose wheels lock at faults.stuck_at_s")
+    stuck_at_s: float = setting(0.0, "sim time the stuck_bots' wheels lock, s", min=0.0, max=1e7)
+    disabled_bots: tuple[str, ...] = setting((), "robots that shut down at faults.disabled_at_s")
+    disabled_at_s: float = setting(0.0, "sim time the disabled_bots shut down, s", min=0.0, max=1e7)
+
+
+@dataclass(frozen=True, slots=True)
 class RunConfig:
     """[run]: limits and outputs of one run."""
 
@@ -248,6 +280,9 @@ class RunConfig:
         1800.0, "simulated time after which the run stops, s", min=1.0, max=1e7
     )
     out_dir: str = setting("fleetd-out", "directory for maps, metrics and logs")
+    state_dir: str = setting(
+        "~/.local/state/fleetd", "directory for durable state (the task database, lock file)"
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -269,6 +304,8 @@ class FleetConfig:
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     merging: MergingConfig = field(default_factory=MergingConfig)
     allocation: AllocationConfig = field(default_factory=AllocationConfig)
+    tasks: TasksConfig = field(default_factory=TasksConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     plugins: Mapping[str, Mapping[str, Any]] = field(
         default_factory=FrozenMapping,
@@ -378,4 +415,15 @@ def _consistency_problems(config: FleetConfig) -> list[tuple[str, str]]:
             f"{len(robots.starts)}, but {show('robots.count')}",
         ),
     ]
+    fleet = {f"bot{index}" for index in range(robots.count)}
+    for key in ("faults.stuck_bots", "faults.disabled_bots"):
+        unknown = [name for name in getattr(config.faults, key.split(".")[1]) if name not in fleet]
+        rules.append(
+            (
+                not unknown,
+                key,
+                f"{show(key)} names {', '.join(map(repr, unknown))}, not in the fleet "
+                f"(bot0..bot{robots.count - 1} with {show('robots.count')})",
+            )
+        )
     return [(key, message) for ok, key, message in rules if not ok]

@@ -57,6 +57,9 @@ class StaticCostmap:
         self.unknown_traversable = unknown_traversable
         self.unknown_cost = unknown_cost
         self.costmap: Costmap | None = None
+        self.min_extent: GridSpec | None = None
+        """When set, every update covers at least this area (unknown where the map is not):
+        robots serving tasks without exploring first may be sent beyond the map so far."""
 
     def fresh(self) -> StaticCostmap:
         """An empty static costmap with the same settings (for another map)."""
@@ -75,12 +78,53 @@ class StaticCostmap:
 
     def update_from_map(self, occupancy: np.ndarray, spec: GridSpec) -> Costmap:
         """Rebuild from a new map; ``occupancy`` is (H, W) int8 OccupancyGrid values."""
+        if self.min_extent is not None:
+            occupancy, spec = pad_to_cover(occupancy, spec, self.min_extent)
         self.static_layer.set_map(occupancy, spec)
         assert self.static_layer.cost is not None
         cost = self.inflation_layer.inflate(self.static_layer.cost, spec.resolution)
         cost.flags.writeable = False
         self.costmap = Costmap(cost, spec, self.unknown_traversable, self.unknown_cost)
         return self.costmap
+
+
+def pad_to_cover(
+    occupancy: np.ndarray, spec: GridSpec, extent: GridSpec
+) -> tuple[np.ndarray, GridSpec]:
+    """Grow a map with unknown cells, on its own grid, until it covers ``extent``.
+
+    Parameters
+    ----------
+    occupancy : (H, W) int8
+        OccupancyGrid values.
+    spec : GridSpec
+        Their geometry.
+    extent : GridSpec
+        The area to cover (only its bounds matter).
+
+    Returns
+    -------
+    ((H', W') int8, GridSpec)
+        The padded map and its geometry (cell ``[0, 0]`` moves; cells keep their places).
+    """
+    res = spec.resolution
+    x_min, x_max, y_min, y_max = spec.extent
+    want_x_min, want_x_max, want_y_min, want_y_max = extent.extent
+    left = max(0, math.ceil((x_min - want_x_min) / res - 1e-9))
+    right = max(0, math.ceil((want_x_max - x_max) / res - 1e-9))
+    below = max(0, math.ceil((y_min - want_y_min) / res - 1e-9))
+    above = max(0, math.ceil((want_y_max - y_max) / res - 1e-9))
+    if not (left or right or below or above):
+        return occupancy, spec
+    padded = np.pad(occupancy, ((below, above), (left, right)), constant_values=-1)
+    grown = type(spec)(
+        res,
+        spec.origin_x - left * res,
+        spec.origin_y - below * res,
+        spec.width + left + right,
+        spec.height + below + above,
+    )
+    return padded, grown
 
 
 class RobotCostmap:

@@ -59,6 +59,10 @@ class TrafficSettings:
         How much of the other robot's remaining path is kept clear, m.
     max_yield_s : float
         A give-way that takes longer than this ends and the robot resumes its goal, s.
+    cooldown_s : float
+        After a give-way between two robots ends, they do not start another for this long, s:
+        if the keeper is still stuck, the yielder was not what blocked it, and the keeper's own
+        progress checker and recoveries take over.
     """
 
     wait_s: float = 2.0
@@ -66,6 +70,7 @@ class TrafficSettings:
     clearance_m: float = 0.45
     lookahead_m: float = 4.0
     max_yield_s: float = 30.0
+    cooldown_s: float = 20.0
 
 
 class TrafficManager:
@@ -75,10 +80,23 @@ class TrafficManager:
         self.settings = settings or TrafficSettings()
         self.yielding: dict[str, _Yield] = {}
         self.give_ways = 0
+        self._cooldown_until: dict[tuple[str, str], float] = {}
 
     def is_yielding(self, name: str) -> bool:
         """True while the robot is driving to or waiting at a yield spot."""
         return name in self.yielding
+
+    def redirect(self, name: str, goal: Pose2D | None, options: GoalOptions | None) -> bool:
+        """Make a yielding robot resume ``goal`` (None: no goal) when its give-way ends.
+
+        Returns False, changing nothing, when the robot is not giving way.
+        """
+        state = self.yielding.get(name)
+        if state is None:
+            return False
+        state.resume_goal = goal
+        state.resume_options = options
+        return True
 
     def update(self, now_s: float, agents: list[RobotAgent]) -> None:
         """Start, progress and end give-ways; call once per control cycle before driving."""
@@ -95,6 +113,8 @@ class TrafficManager:
             if other is None:
                 continue
             yielder, keeper = sorted((agent, other), key=lambda a: priority[a.name], reverse=True)
+            if self._cooldown_until.get((yielder.name, keeper.name), -1.0) > now_s:
+                continue
             if yielder.name not in self.yielding:
                 self._start(now_s, yielder, keeper)
 
@@ -160,6 +180,7 @@ class TrafficManager:
         timed_out = now_s - state.started_s > self.settings.max_yield_s
         if (state.holding and passed) or timed_out:
             del self.yielding[yielder.name]
+            self._cooldown_until[(yielder.name, keeper.name)] = now_s + self.settings.cooldown_s
             navigator.cancel(now_s, "give-way over")
             navigator.status = NavStatus.IDLE
             if state.resume_goal is not None:

@@ -8,11 +8,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fleetd.core.fleet.exploration_mission import MissionPhase
+from fleetd.core.fleet.mission import MissionPhase
 from fleetd.core.geometry import wrap_angle
 
 if TYPE_CHECKING:
-    from fleetd.core.fleet.exploration_mission import ExplorationMission
+    from fleetd.core.fleet.mission import FleetMission
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,7 +67,7 @@ class ExplorationSummary:
     goal_failures: dict[str, int]
 
 
-def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSummary:
+def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
     """Build the summary of a finished (or interrupted) mission."""
     sim_time = mission.backend.time_s
     stats = mission.stats
@@ -104,7 +104,7 @@ def summarize(mission: ExplorationMission, wall_time_s: float) -> ExplorationSum
     )
 
 
-def merge_errors(mission: ExplorationMission) -> tuple[list[float | None], list[float | None]]:
+def merge_errors(mission: FleetMission) -> tuple[list[float | None], list[float | None]]:
     """Rotation (deg) and translation (m) error of each estimated map frame, or empty lists.
 
     The shared frame is the first robot's map frame, so the truth for robot ``i`` is its start

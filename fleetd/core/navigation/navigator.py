@@ -54,6 +54,9 @@ class NavigatorSettings:
     goal_relax_radius_m : float
         When the goal cell is not passable, plan to the nearest passable cell within this
         radius instead (0 keeps goals strict, as NavigateToPose does; exploration relaxes them).
+    max_hold_s : float
+        Waiting for traffic (:meth:`Navigator.hold`) suspends the progress checker for at most
+        this long without progress, s.
     recovery : RecoverySettings
         The recoveries run in turn on a recoverable failure (no progress, repeated planning
         failures) before the goal fails; ``max_recoveries`` is the default per goal.
@@ -68,6 +71,7 @@ class NavigatorSettings:
     backup_speed_mps: float = -0.08
     backup_duration_s: float = 1.5
     goal_relax_radius_m: float = 0.0
+    max_hold_s: float = 60.0
     recovery: RecoverySettings = field(default_factory=RecoverySettings)
 
 
@@ -140,6 +144,7 @@ class Navigator:
         self._recoveries_left = self.settings.recovery.max_recoveries
         self._next_recovery = 0
         self._running: RunningRecovery | None = None
+        self._held_since_s: float | None = None
 
     # -- goal lifecycle -------------------------------------------------------------------------
 
@@ -233,7 +238,15 @@ class Navigator:
 
     def hold(self, now_s: float) -> None:
         """The robot is waiting on purpose (for traffic): restart the progress checker and
-        forget planning failures, which the waiting causes."""
+        forget planning failures, which the waiting causes.
+
+        Holds add up while the robot makes no progress; beyond ``max_hold_s`` of them the
+        progress checker runs again, so no traffic pattern can keep a goal alive for ever.
+        """
+        if self._held_since_s is None:
+            self._held_since_s = now_s
+        if now_s - self._held_since_s > self.settings.max_hold_s:
+            return
         self._progress_anchor = (now_s, self._last_pose)
         self._plan_failures = 0
 
@@ -322,6 +335,7 @@ class Navigator:
             or anchor_pose.distance_to(pose) >= self.settings.progress_min_distance_m
         ):
             self._progress_anchor = (now_s, pose)
+            self._held_since_s = None
             return False
         return now_s - anchor_s > self.settings.progress_timeout_s
 

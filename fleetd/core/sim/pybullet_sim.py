@@ -71,6 +71,7 @@ class _Robot:
     odom_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
     odom_twist: tuple[float, float] = (0.0, 0.0)
     scan: LaserScan | None = None
+    stuck: bool = False
 
 
 class PyBulletSim:
@@ -222,10 +223,22 @@ class PyBulletSim:
         """Contact events so far between a robot and a wall or another robot."""
         return self._collisions
 
+    def stick(self, name: str, stuck: bool = True) -> None:
+        """Fault injection: lock (or free) a robot's wheels, whatever it is commanded.
+
+        A stuck robot still senses and is still commanded; it just does not move, as with a
+        jammed drive or a wheel caught on something the LiDAR cannot see.
+        """
+        robot = self._robots[name]
+        robot.stuck = stuck
+        self._apply_command(robot)
+        logger.info("fault: %s wheels %s", name, "locked" if stuck else "freed")
+
     # -- internals ------------------------------------------------------------------------------
 
     def _apply_command(self, robot: _Robot) -> None:
-        left, right = self.settings.drive.wheel_speeds(*robot.command)
+        command = (0.0, 0.0) if robot.stuck else robot.command
+        left, right = self.settings.drive.wheel_speeds(*command)
         pybullet.setJointMotorControlArray(
             robot.body,
             list(_WHEEL_JOINTS),

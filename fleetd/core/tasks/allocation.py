@@ -128,7 +128,8 @@ def allocate_tasks(
                     distance[row, column] = np.inf
     matches = _by_priority(distance, bots, tasks, allocator)
     assigned = {match.task_id for match in matches}
-    reachable = np.isfinite(distance).any(axis=0)
+    # with no robot free, nothing is known about reachability: the tasks just wait
+    reachable = np.isfinite(distance).any(axis=0) if bots else np.ones(len(tasks), dtype=bool)
     waiting = {
         task.task_id: (WAITING if reachable[column] else UNREACHABLE)
         for column, task in enumerate(tasks)

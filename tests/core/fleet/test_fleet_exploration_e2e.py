@@ -9,7 +9,7 @@ from scipy import ndimage
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
 from fleetd.core.exploration.occupancy import known_free, known_occupied
-from fleetd.core.fleet.exploration_mission import MissionPhase
+from fleetd.core.fleet.mission import MissionPhase
 from fleetd.core.metrics.summary import summarize
 from fleetd.plugins.manager import PluginManager
 

@@ -94,4 +94,5 @@ def test_a_task_chosen_by_several_robots_goes_to_the_nearest():
 def test_empty_sides(robots, tasks):
     cycle = allocate_tasks(COSTMAP, robots, tasks, HungarianAllocator({}))
     assert cycle.matches == ()
-    assert set(cycle.waiting) == {task.task_id for task in tasks}
+    # with no robot free, a task waits for one; it is not called unreachable
+    assert cycle.waiting == {task.task_id: WAITING for task in tasks}

@@ -1,7 +1,10 @@
-"""The exploration mission: sense, map, merge, choose frontiers, drive, until the map is complete.
+"""The fleet mission: sense, map, merge, explore frontiers and drive navigation tasks.
 
 The mission advances in lockstep with the backend clock, one control period per :meth:`step`,
 so a headless run goes as fast as the machine allows and is repeatable for a given seed.
+Robots explore until the map is complete; a robot given a task (:meth:`FleetMission.start_task`)
+leaves exploration until the task ends, and once exploration is over every robot serves tasks
+(with ``serve_tasks``) instead of the mission ending.
 """
 
 from __future__ import annotations
@@ -16,6 +19,13 @@ import numpy as np
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.fleet.solo import SoloExploration
+from fleetd.core.fleet.task_driving import (
+    TASK_GOAL,
+    ActiveTask,
+    TaskOutcome,
+    interrupted,
+    outcome_of,
+)
 from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.metrics.coverage import CoverageLog
 from fleetd.core.navigation.navigator import GoalOptions
@@ -43,6 +53,7 @@ class MissionPhase(Enum):
     """Where the mission stands."""
 
     EXPLORING = "exploring"
+    SERVING = "serving"
     RETURNING = "returning"
     COMPLETE = "complete"
     TIMED_OUT = "timed_out"
@@ -70,6 +81,12 @@ class MissionSettings:
         Drive every robot back to its start once exploration completes.
     sensor_range_m : float
         LiDAR range, for the strategy's gain estimates.
+    explore : bool
+        Start by exploring; False starts serving tasks at once on the map the robots build as
+        they drive.
+    serve_tasks : bool
+        When exploration is over, serve tasks (phase SERVING) instead of completing; the
+        caller ends the mission with :meth:`FleetMission.stop`.
     """
 
     control_hz: float = 10.0
@@ -80,6 +97,8 @@ class MissionSettings:
     max_sim_time_s: float = 1800.0
     return_to_start: bool = False
     sensor_range_m: float = 3.5
+    explore: bool = True
+    serve_tasks: bool = False
 
 
 @dataclass(slots=True)
@@ -94,7 +113,7 @@ class MissionStats:
     failure_codes: dict[str, int] = field(default_factory=dict)
 
 
-class ExplorationMission:
+class FleetMission:
     """Explores a world with a fleet until no reachable frontier is left.
 
     Parameters
@@ -145,7 +164,11 @@ class ExplorationMission:
         self.reference = reference
         self.blacklist = blacklist or GoalBlacklist()
         self.shared_frame_in_world = shared_frame_in_world
-        self.phase = MissionPhase.EXPLORING
+        self.phase = MissionPhase.EXPLORING if self.settings.explore else MissionPhase.SERVING
+        self.exploration_complete = not self.settings.explore
+        self.active_tasks: dict[str, ActiveTask] = {}
+        self.disabled: set[str] = set()
+        self._task_outcomes: list[TaskOutcome] = []
         self.coverage = CoverageLog()
         self.stats = MissionStats()
         self.merged: MergedMap | None = None
@@ -205,6 +228,100 @@ class ExplorationMission:
         while not self.done:
             self.step()
 
+    def run_for(self, duration_s: float) -> None:
+        """Step for ``duration_s`` of sim time, or until the mission stops."""
+        end = self.backend.time_s + duration_s - 0.5 * self._dt
+        while not self.done and self.backend.time_s < end:
+            self.step()
+
+    def stop(self) -> None:
+        """End the mission now (a serving mission ends only this way or by its time limit)."""
+        if not self.done:
+            self.phase = MissionPhase.COMPLETE
+            self._check_stop(self.backend.time_s)
+
+    # -- tasks ----------------------------------------------------------------------------------
+
+    def idle_robots(self) -> dict[str, Pose2D]:
+        """Robots that may take a task now, with their shared-frame poses.
+
+        Merged, not disabled, not holding a task; during exploration they leave their frontier
+        for the task.
+        """
+        return {
+            agent.name: agent.working_pose
+            for agent in self.agents
+            if agent.merged
+            and agent.name not in self.active_tasks
+            and agent.name not in self.disabled
+        }
+
+    def start_task(self, bot: str, task_id: int, goal: Pose2D) -> None:
+        """Send a robot to a task's goal (shared frame); it stops exploring until the task ends.
+
+        Raises
+        ------
+        ValueError
+            The robot is unknown, disabled, not merged yet, or holds another task.
+        """
+        agent = self._agent(bot)
+        if bot in self.disabled or not agent.merged or bot in self.active_tasks:
+            held = self.active_tasks.get(bot)
+            why = (
+                "is disabled"
+                if bot in self.disabled
+                else "has no place in the shared map yet"
+                if not agent.merged
+                else f"holds task {held.task_id if held else '?'}"
+            )
+            raise ValueError(f"{bot} cannot take task {task_id}: it {why}")
+        now = self.backend.time_s
+        self.goals[bot] = None
+        self._returning.discard(bot)
+        self.active_tasks[bot] = ActiveTask(task_id, goal, now, agent.path_length_m)
+        if not self.traffic.redirect(bot, goal, TASK_GOAL):
+            agent.navigator.start(goal, now, agent.working_pose, TASK_GOAL)
+        logger.info("%s: task %d to (%.2f, %.2f)", bot, task_id, goal.x, goal.y)
+
+    def cancel_task(self, bot: str, reason: str = "canceled") -> TaskOutcome | None:
+        """Stop a robot's task; returns its (canceled) outcome, None if it held none."""
+        task = self.active_tasks.pop(bot, None)
+        if task is None:
+            return None
+        agent = self._agent(bot)
+        now = self.backend.time_s
+        self.traffic.redirect(bot, None, None)
+        agent.navigator.cancel(now, reason)
+        agent.navigator.status = NavStatus.IDLE
+        return interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=True)
+
+    def disable_robot(self, bot: str, reason: str = "disabled") -> None:
+        """Fault: the robot stops for good; a task it held fails retryably (robot down)."""
+        agent = self._agent(bot)
+        now = self.backend.time_s
+        self.disabled.add(bot)
+        self.goals[bot] = None
+        agent.navigator.cancel(now, reason)
+        agent.navigator.status = NavStatus.IDLE
+        self.traffic.redirect(bot, None, None)
+        task = self.active_tasks.pop(bot, None)
+        if task is not None:
+            self._task_outcomes.append(
+                interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=False)
+            )
+        logger.info("fault: %s disabled at sim time %.1f s (%s)", bot, now, reason)
+
+    def pop_task_outcomes(self) -> list[TaskOutcome]:
+        """The task runs that ended since the last call, oldest first."""
+        outcomes, self._task_outcomes = self._task_outcomes, []
+        return outcomes
+
+    def _agent(self, bot: str) -> RobotAgent:
+        for agent in self.agents:
+            if agent.name == bot:
+                return agent
+        raise ValueError(f"no robot named {bot!r}; robots: {[a.name for a in self.agents]}")
+
     # -- stages ---------------------------------------------------------------------------------
 
     def _static_for(self, agent: RobotAgent) -> Costmap | None:
@@ -252,6 +369,13 @@ class ExplorationMission:
             if self.traffic.is_yielding(agent.name):
                 continue  # the give-way owns the navigator until it hands the goal back
             result = navigator.last_result
+            task = self.active_tasks.pop(agent.name, None)
+            if task is not None and result is not None:
+                outcome = outcome_of(agent.name, task, result, now, agent.path_length_m)
+                self._task_outcomes.append(outcome)
+                navigator.status = NavStatus.IDLE
+                logger.info("%s: task %d %s", agent.name, task.task_id, outcome.status.value)
+                continue
             goal = self.goals.get(agent.name)
             if result is not None and result.succeeded:
                 self.stats.goals_reached += 1
@@ -274,11 +398,19 @@ class ExplorationMission:
             since = now - last
             return since >= due or (idle and since >= _IDLE_DECISION_INTERVAL_S)
 
-        merged = [agent for agent in self.agents if agent.solo is None]
+        merged = [
+            agent
+            for agent in self.agents
+            if agent.solo is None
+            and agent.name not in self.active_tasks
+            and agent.name not in self.disabled
+        ]
         if merged and ready(self._last_decision_s, any(self.goals[a.name] is None for a in merged)):
             self._decide_shared(now, merged)
         for agent in self.agents:
             solo = agent.solo
+            if agent.name in self.disabled:
+                continue
             if solo is not None and ready(solo.last_decision_s, self.goals[agent.name] is None):
                 self._decide_solo(now, agent, solo)
         solo_done = all(agent.solo is None or agent.solo.complete for agent in self.agents)
@@ -349,6 +481,11 @@ class ExplorationMission:
         return decision
 
     def _finish_exploration(self, now: float) -> None:
+        self.exploration_complete = True
+        logger.info("exploration complete at sim time %.1f s", now)
+        if self.settings.serve_tasks:
+            self.phase = MissionPhase.SERVING
+            return
         if not self.settings.return_to_start:
             self.phase = MissionPhase.COMPLETE
             return
@@ -362,7 +499,7 @@ class ExplorationMission:
     def _drive(self, now: float) -> None:
         for agent in self.agents:
             costmap = agent.current_costmap()
-            if costmap is None or not agent.navigator.active:
+            if costmap is None or not agent.navigator.active or agent.name in self.disabled:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
                 continue
             linear, angular = agent.navigator.update(now, agent.working_pose, costmap, self._dt)

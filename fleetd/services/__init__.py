@@ -1,0 +1,1 @@
+"""The long-running loops the daemon owns: serving tasks alongside the fleet mission."""

@@ -1,0 +1,170 @@
+"""Serving tasks end to end: real PyBullet fleet, real SQLite queue, real allocators."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from fleetd.assembly import build_exploration
+from fleetd.config import FleetConfig
+from fleetd.core.tasks import TaskError, TaskStatus
+from fleetd.core.world.reachability import reachable_free_mask
+from fleetd.plugins.manager import PluginManager
+from fleetd.services.task_service import ScheduledFault, ServiceSettings, TaskService
+from fleetd.store import TaskStore
+
+pytestmark = pytest.mark.slow
+
+BASE = {
+    "world.size_m": 10.0,
+    "robots.count": 2,
+    "run.max_sim_time_s": 400.0,
+    "navigation.progress_timeout_s": 6.0,
+    "navigation.max_recoveries": 1,
+}
+
+
+@pytest.fixture(scope="module")
+def plugins():
+    manager = PluginManager()
+    manager.load()
+    return manager
+
+
+def _goals(setup, count: int, seed: int) -> np.ndarray:
+    """Reachable free places at least 0.35 m from walls, spread over the world."""
+    world = setup.world
+    reachable = reachable_free_mask(
+        world.free_mask(),
+        world.spec,
+        [(start.x, start.y) for start in setup.starts],
+        robot_radius_m=0.105,
+        sensor_range_m=0.0,
+    )
+    clear = ndimage.distance_transform_edt(world.free_mask()) * world.spec.resolution > 0.35
+    rows, cols = np.nonzero(reachable & clear)
+    picks = np.random.default_rng(seed).choice(len(rows), size=count, replace=False)
+    x, y = world.spec.cell_to_world(rows[picks], cols[picks])
+    return np.column_stack((x, y))
+
+
+async def _serve(plugins, tmp_path, overrides=None, faults=None, tasks=3, seed=0):
+    config = FleetConfig().with_overrides({**BASE, **(overrides or {})})
+    setup = build_exploration(config, plugins, explore=False, serve_tasks=True)
+    store = await TaskStore.open(tmp_path / "tasks.db")
+    service = TaskService(
+        setup.mission,
+        store,
+        plugins.create_allocator(config),
+        setup.world.spec,
+        ServiceSettings(max_attempts=3, max_robot_failures=1),
+        faults,
+        setup.sim.stick,
+    )
+    await service.start()
+    submitted = [await service.submit(float(x), float(y)) for x, y in _goals(setup, tasks, seed)]
+    return setup, store, service, submitted
+
+
+async def _run(service, limit_s: float) -> None:
+    while await service.unfinished() and service.mission.backend.time_s < limit_s:
+        await service.advance(1.0)
+
+
+async def test_every_task_is_driven_to_its_goal_and_recorded(plugins, tmp_path):
+    setup, store, service, submitted = await _serve(plugins, tmp_path, tasks=4)
+    try:
+        await _run(service, 300.0)
+        for task in submitted:
+            done = await store.get(task.id)
+            assert done.status is TaskStatus.SUCCEEDED, done
+            assert done.bot in ("bot0", "bot1")
+            assert done.distance_m > 0.0
+            assert done.started_at >= done.added_at
+        bots = {(await store.get(task.id)).bot for task in submitted}
+        assert bots == {"bot0", "bot1"}, "both robots should have served tasks"
+        assert setup.sim.collision_count() == 0
+        assert sorted(await store.available_bots()) == ["bot0", "bot1"]
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_a_stuck_robot_gives_its_task_back_and_another_robot_finishes_it(plugins, tmp_path):
+    faults = [ScheduledFault(3.0, "bot0", "stick")]
+    setup, store, service, submitted = await _serve(plugins, tmp_path, faults=faults, tasks=2)
+    try:
+        await _run(service, 300.0)
+        tasks = [await store.get(task.id) for task in submitted]
+        assert all(task.status is TaskStatus.SUCCEEDED for task in tasks), tasks
+        assert {task.bot for task in tasks} == {"bot1"}
+        retried = [task for task in tasks if task.attempts == 1]
+        assert retried, "bot0's task should have come back once"
+        assert service.stats.taken_out == ["bot0"]
+        assert "bot0" not in await store.available_bots()
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_a_disabled_robot_task_returns_at_once(plugins, tmp_path):
+    faults = [ScheduledFault(2.0, "bot1", "disable")]
+    setup, store, service, submitted = await _serve(plugins, tmp_path, faults=faults, tasks=2)
+    try:
+        await _run(service, 300.0)
+        tasks = [await store.get(task.id) for task in submitted]
+        assert all(task.status is TaskStatus.SUCCEEDED for task in tasks), tasks
+        assert {task.bot for task in tasks} == {"bot0"}
+        assert "bot1" in setup.mission.disabled
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_bad_goals_are_refused_and_change_nothing(plugins, tmp_path):
+    setup, store, service, _ = await _serve(plugins, tmp_path, tasks=1)
+    try:
+        with pytest.raises(TaskError, match="outside the map") as outside:
+            await service.submit(50.0, 0.0)
+        assert outside.value.code == 304
+        await service.advance(2.0)  # the robots have seen the walls around them
+        merged = setup.mission.merged
+        occupied = np.argwhere(merged.occupancy() >= 65)
+        wall_x, wall_y = merged.spec.cell_to_world(*occupied[0])
+        with pytest.raises(TaskError, match="inside a wall") as wall:
+            await service.submit(float(wall_x), float(wall_y))
+        assert wall.value.code == 306
+        with pytest.raises(TaskError, match="finite"):
+            await service.submit(float("nan"), 0.0)
+        assert sum((await store.counts()).values()) == 1
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_a_restart_resumes_the_active_task_with_the_same_robot(plugins, tmp_path):
+    setup, store, service, submitted = await _serve(plugins, tmp_path, tasks=1)
+    try:
+        while not (await store.tasks([TaskStatus.ACTIVE])):
+            await service.advance(1.0)
+    finally:
+        await store.close()
+        setup.close()  # the daemon dies with the task active
+    [active] = submitted
+    config = FleetConfig().with_overrides(BASE)
+    setup = build_exploration(config, plugins, explore=False, serve_tasks=True)
+    store = await TaskStore.open(tmp_path / "tasks.db")
+    try:
+        service = TaskService(
+            setup.mission, store, plugins.create_allocator(config), setup.world.spec
+        )
+        recovery = await service.start()
+        assert recovery.resumed == (active.id,)
+        await _run(service, 300.0)
+        done = await store.get(active.id)
+        assert done.status is TaskStatus.SUCCEEDED
+        assert done.attempts == 0
+    finally:
+        await store.close()
+        setup.close()
