@@ -144,7 +144,7 @@ class TaskService:
         for task_id in recovery.resumed:
             task = await self.store.get(task_id)
             assert task.bot is not None
-            self.mission.start_task(task.bot, task.id, Pose2D(task.x, task.y))
+            self.mission.tasks.start(task.bot, task.id, Pose2D(task.x, task.y))
         return recovery
 
     async def submit(
@@ -167,7 +167,7 @@ class TaskService:
         """Cancel a pending or active task (its robot stops and becomes available)."""
         task = await self.store.get(task_id)
         if task.status is TaskStatus.ACTIVE and task.bot is not None:
-            self.mission.cancel_task(task.bot, reason)
+            self.mission.tasks.cancel(task.bot, reason)
         return await self.store.cancel(task_id, reason)
 
     async def unfinished(self) -> int:
@@ -186,7 +186,7 @@ class TaskService:
 
     async def settle(self) -> None:
         """Write every finished task run to the queue."""
-        for outcome in self.mission.pop_task_outcomes():
+        for outcome in self.mission.tasks.pop_outcomes():
             await self._record(outcome)
 
     async def _record(self, outcome: TaskOutcome) -> None:
@@ -239,7 +239,7 @@ class TaskService:
         while self._faults and self._faults[0].at_s <= now:
             fault = self._faults.pop(0)
             if fault.kind == "disable":
-                self.mission.disable_robot(fault.bot, "disabled by fault injection")
+                self.mission.tasks.disable(fault.bot, "disabled by fault injection")
             elif self._stick is not None:
                 self._stick(fault.bot)
 
@@ -263,7 +263,7 @@ class TaskService:
         available = set(await self.store.available_bots())
         robots = {
             bot: pose
-            for bot, pose in mission.idle_robots().items()
+            for bot, pose in mission.tasks.idle_robots().items()
             if bot in available and not self._robots[bot].out_of_service
         }
         offers = [
@@ -282,7 +282,7 @@ class TaskService:
             ]
             for task in await self.store.assign(assignments):
                 assert task.bot is not None
-                mission.start_task(task.bot, task.id, Pose2D(task.x, task.y))
+                mission.tasks.start(task.bot, task.id, Pose2D(task.x, task.y))
             self.stats.assigned += len(assignments)
         await self.store.note_pending(cycle.waiting)
         await self._fail_long_unreachable(cycle.waiting, now)

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 from fleetd.core.tasks.goals import check_finite_goal
 from fleetd.core.tasks.model import Recovery, Task, TaskError, TaskStatus
 from fleetd.store.connection import open_database
-from fleetd.store.rows import TASK_COLUMNS, format_pose, format_timestamp, task_from_row
+from fleetd.store.moves import complete, free_bot, insert_active, to_pending, withdraw
+from fleetd.store.rows import TASK_COLUMNS, format_timestamp, task_from_row
 
 if TYPE_CHECKING:
     import aiosqlite
@@ -221,16 +222,16 @@ class TaskStore:
         async with self._transaction() as db:
             task = await self._holding(task_id, (TaskStatus.PENDING, TaskStatus.ACTIVE), "canceled")
             if task.status is TaskStatus.PENDING:
-                await self._withdraw(db, task, TaskStatus.CANCELED, 0, message)
+                await withdraw(db, task, TaskStatus.CANCELED, 0, message, self._now())
             else:
-                await self._complete(db, task, TaskStatus.CANCELED, 0, message, 0.0, 0, True)
+                await complete(db, task, TaskStatus.CANCELED, 0, message, 0.0, 0, True, self._now())
             return await self._existing(task_id)
 
     async def fail_pending(self, task_id: int, error_code: int, message: str) -> Task:
         """End a pending task as failed without a robot (e.g. no robot can ever reach it)."""
         async with self._transaction() as db:
             task = await self._holding(task_id, (TaskStatus.PENDING,), "failed unassigned")
-            await self._withdraw(db, task, TaskStatus.FAILED, error_code, message)
+            await withdraw(db, task, TaskStatus.FAILED, error_code, message, self._now())
             return await self._existing(task_id)
 
     async def note_pending(self, messages: Mapping[int, str]) -> None:
@@ -243,34 +244,6 @@ class TaskStore:
                 "UPDATE Pending SET message = ? WHERE id = ?",
                 [(message, task_id) for task_id, message in messages.items()],
             )
-
-    async def _withdraw(
-        self,
-        db: aiosqlite.Connection,
-        task: Task,
-        status: TaskStatus,
-        error_code: int,
-        message: str,
-    ) -> None:
-        await db.execute("DELETE FROM Pending WHERE id = ?", (task.id,))
-        await db.execute(
-            "INSERT INTO Withdrawn (id, x_coordinate, y_coordinate, timestamp_added, "
-            "timestamp_closed, status, error_code, message, priority, client_key, attempts) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (
-                task.id,
-                task.x,
-                task.y,
-                format_timestamp(task.added_at),
-                self._now(),
-                status.value,
-                error_code,
-                message,
-                task.priority,
-                task.key,
-                task.attempts,
-            ),
-        )
 
     # -- robots and allocation ------------------------------------------------------------------
 
@@ -295,7 +268,7 @@ class TaskStore:
                 if resume and task.bot in fleet:
                     resumed.append(task)
                     continue
-                await self._to_pending(db, task, task.attempts, f"returned: {task.bot} is gone")
+                await to_pending(db, task, task.attempts, f"returned: {task.bot} is gone")
                 requeued.append(task.id)
             busy = {task.bot for task in resumed}
             available = [bot for bot in fleet if bot not in busy]
@@ -326,7 +299,7 @@ class TaskStore:
             held = await self._rows("SELECT id FROM Active WHERE bot = ?", (bot,))
             if held:
                 raise TaskError("bot", f"{bot} holds active task {held[0][0]}; finish it first")
-            await db.execute("INSERT OR IGNORE INTO AvailableBots (namespace) VALUES (?)", (bot,))
+            await free_bot(db, bot)
 
     async def assign(self, assignments: Sequence[TaskAssignment]) -> list[Task]:
         """Give pending tasks to available robots, all in one transaction.
@@ -349,25 +322,7 @@ class TaskStore:
                 task = await self._holding(assignment.task_id, (TaskStatus.PENDING,), "assigned")
                 if assignment.bot not in available:
                     raise TaskError("bot", f"{assignment.bot} is not available for task {task.id}")
-                await db.execute("DELETE FROM Pending WHERE id = ?", (task.id,))
-                await db.execute("DELETE FROM AvailableBots WHERE namespace = ?", (assignment.bot,))
-                await db.execute(
-                    "INSERT INTO Active (id, x_coordinate, y_coordinate, bot, timestamp_added, "
-                    "timestamp_started, bot_initial_pose, priority, client_key, attempts) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    (
-                        task.id,
-                        task.x,
-                        task.y,
-                        assignment.bot,
-                        format_timestamp(task.added_at),
-                        now,
-                        format_pose(assignment.initial_pose),
-                        task.priority,
-                        task.key,
-                        task.attempts,
-                    ),
-                )
+                await insert_active(db, task, assignment.bot, now, assignment.initial_pose)
             return [await self._existing(task_id) for task_id in tasks]
 
     # -- the end of a robot's run ---------------------------------------------------------------
@@ -391,8 +346,16 @@ class TaskStore:
             raise TaskError("status", f"must be terminal, got {status.value}")
         async with self._transaction() as db:
             task = await self._holding(task_id, (TaskStatus.ACTIVE,), "finished")
-            await self._complete(
-                db, task, status, error_code, message, distance_m, recoveries, bot_available
+            await complete(
+                db,
+                task,
+                status,
+                error_code,
+                message,
+                distance_m,
+                recoveries,
+                bot_available,
+                self._now(),
             )
             return await self._existing(task_id)
 
@@ -420,7 +383,7 @@ class TaskStore:
             if attempts >= max_attempts:
                 reason = f"{message} (gave up after {attempts} attempt(s))"
                 failed = dataclasses.replace(task, attempts=attempts)
-                await self._complete(
+                await complete(
                     db,
                     failed,
                     TaskStatus.FAILED,
@@ -429,76 +392,13 @@ class TaskStore:
                     distance_m,
                     recoveries,
                     bot_available,
+                    self._now(),
                 )
             else:
-                await self._to_pending(db, task, attempts, message)
-                if bot_available:
-                    await db.execute(
-                        "INSERT OR IGNORE INTO AvailableBots (namespace) VALUES (?)", (task.bot,)
-                    )
+                await to_pending(db, task, attempts, message)
+                if bot_available and task.bot is not None:
+                    await free_bot(db, task.bot)
             return await self._existing(task_id)
-
-    async def _to_pending(
-        self, db: aiosqlite.Connection, task: Task, attempts: int, message: str
-    ) -> None:
-        await db.execute("DELETE FROM Active WHERE id = ?", (task.id,))
-        await db.execute(
-            "INSERT INTO Pending (id, x_coordinate, y_coordinate, timestamp_added, priority, "
-            "client_key, attempts, message) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-            (
-                task.id,
-                task.x,
-                task.y,
-                format_timestamp(task.added_at),
-                task.priority,
-                task.key,
-                attempts,
-                message,
-            ),
-        )
-
-    async def _complete(
-        self,
-        db: aiosqlite.Connection,
-        task: Task,
-        status: TaskStatus,
-        error_code: int,
-        message: str,
-        distance_m: float,
-        recoveries: int,
-        bot_available: bool,
-    ) -> None:
-        assert task.bot is not None and task.started_at is not None
-        assert task.bot_initial_pose is not None
-        await db.execute("DELETE FROM Active WHERE id = ?", (task.id,))
-        await db.execute(
-            "INSERT INTO Completed (id, x_coordinate, y_coordinate, bot, timestamp_completed, "
-            "timestamp_added, timestamp_started, bot_initial_pose, status, error_code, message, "
-            "priority, client_key, attempts, distance_m, recoveries) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (
-                task.id,
-                task.x,
-                task.y,
-                task.bot,
-                self._now(),
-                format_timestamp(task.added_at),
-                format_timestamp(task.started_at),
-                format_pose(task.bot_initial_pose),
-                status.value,
-                error_code,
-                message,
-                task.priority,
-                task.key,
-                task.attempts,
-                float(distance_m),
-                int(recoveries),
-            ),
-        )
-        if bot_available:
-            await db.execute(
-                "INSERT OR IGNORE INTO AvailableBots (namespace) VALUES (?)", (task.bot,)
-            )
 
 
 @contextlib.asynccontextmanager

@@ -116,7 +116,7 @@ async def test_a_disabled_robot_task_returns_at_once(plugins, tmp_path):
         tasks = [await store.get(task.id) for task in submitted]
         assert all(task.status is TaskStatus.SUCCEEDED for task in tasks), tasks
         assert {task.bot for task in tasks} == {"bot0"}
-        assert "bot1" in setup.mission.disabled
+        assert "bot1" in setup.mission.tasks.disabled
     finally:
         await store.close()
         setup.close()

@@ -2,7 +2,7 @@
 
 The mission advances in lockstep with the backend clock, one control period per :meth:`step`,
 so a headless run goes as fast as the machine allows and is repeatable for a given seed.
-Robots explore until the map is complete; a robot given a task (:meth:`FleetMission.start_task`)
+Robots explore until the map is complete; a robot given a task (``mission.tasks.start``)
 leaves exploration until the task ends, and once exploration is over every robot serves tasks
 (with ``serve_tasks``) instead of the mission ending.
 """
@@ -19,13 +19,7 @@ import numpy as np
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.fleet.solo import SoloExploration
-from fleetd.core.fleet.task_driving import (
-    TASK_GOAL,
-    ActiveTask,
-    TaskOutcome,
-    interrupted,
-    outcome_of,
-)
+from fleetd.core.fleet.task_driving import TaskBoard
 from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.metrics.coverage import CoverageLog
 from fleetd.core.navigation.navigator import GoalOptions
@@ -166,9 +160,7 @@ class FleetMission:
         self.shared_frame_in_world = shared_frame_in_world
         self.phase = MissionPhase.EXPLORING if self.settings.explore else MissionPhase.SERVING
         self.exploration_complete = not self.settings.explore
-        self.active_tasks: dict[str, ActiveTask] = {}
-        self.disabled: set[str] = set()
-        self._task_outcomes: list[TaskOutcome] = []
+        self.tasks = TaskBoard(self)
         self.coverage = CoverageLog()
         self.stats = MissionStats()
         self.merged: MergedMap | None = None
@@ -240,83 +232,13 @@ class FleetMission:
             self.phase = MissionPhase.COMPLETE
             self._check_stop(self.backend.time_s)
 
-    # -- tasks ----------------------------------------------------------------------------------
-
-    def idle_robots(self) -> dict[str, Pose2D]:
-        """Robots that may take a task now, with their shared-frame poses.
-
-        Merged, not disabled, not holding a task; during exploration they leave their frontier
-        for the task.
-        """
-        return {
-            agent.name: agent.working_pose
-            for agent in self.agents
-            if agent.merged
-            and agent.name not in self.active_tasks
-            and agent.name not in self.disabled
-        }
-
-    def start_task(self, bot: str, task_id: int, goal: Pose2D) -> None:
-        """Send a robot to a task's goal (shared frame); it stops exploring until the task ends.
-
-        Raises
-        ------
-        ValueError
-            The robot is unknown, disabled, not merged yet, or holds another task.
-        """
-        agent = self._agent(bot)
-        if bot in self.disabled or not agent.merged or bot in self.active_tasks:
-            held = self.active_tasks.get(bot)
-            why = (
-                "is disabled"
-                if bot in self.disabled
-                else "has no place in the shared map yet"
-                if not agent.merged
-                else f"holds task {held.task_id if held else '?'}"
-            )
-            raise ValueError(f"{bot} cannot take task {task_id}: it {why}")
-        now = self.backend.time_s
+    def release(self, bot: str) -> None:
+        """Drop a robot's exploration goal and return trip (it was given other work)."""
         self.goals[bot] = None
         self._returning.discard(bot)
-        self.active_tasks[bot] = ActiveTask(task_id, goal, now, agent.path_length_m)
-        if not self.traffic.redirect(bot, goal, TASK_GOAL):
-            agent.navigator.start(goal, now, agent.working_pose, TASK_GOAL)
-        logger.info("%s: task %d to (%.2f, %.2f)", bot, task_id, goal.x, goal.y)
 
-    def cancel_task(self, bot: str, reason: str = "canceled") -> TaskOutcome | None:
-        """Stop a robot's task; returns its (canceled) outcome, None if it held none."""
-        task = self.active_tasks.pop(bot, None)
-        if task is None:
-            return None
-        agent = self._agent(bot)
-        now = self.backend.time_s
-        self.traffic.redirect(bot, None, None)
-        agent.navigator.cancel(now, reason)
-        agent.navigator.status = NavStatus.IDLE
-        return interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=True)
-
-    def disable_robot(self, bot: str, reason: str = "disabled") -> None:
-        """Fault: the robot stops for good; a task it held fails retryably (robot down)."""
-        agent = self._agent(bot)
-        now = self.backend.time_s
-        self.disabled.add(bot)
-        self.goals[bot] = None
-        agent.navigator.cancel(now, reason)
-        agent.navigator.status = NavStatus.IDLE
-        self.traffic.redirect(bot, None, None)
-        task = self.active_tasks.pop(bot, None)
-        if task is not None:
-            self._task_outcomes.append(
-                interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=False)
-            )
-        logger.info("fault: %s disabled at sim time %.1f s (%s)", bot, now, reason)
-
-    def pop_task_outcomes(self) -> list[TaskOutcome]:
-        """The task runs that ended since the last call, oldest first."""
-        outcomes, self._task_outcomes = self._task_outcomes, []
-        return outcomes
-
-    def _agent(self, bot: str) -> RobotAgent:
+    def agent(self, bot: str) -> RobotAgent:
+        """The robot named ``bot``; ValueError naming the fleet when there is none."""
         for agent in self.agents:
             if agent.name == bot:
                 return agent
@@ -369,12 +291,7 @@ class FleetMission:
             if self.traffic.is_yielding(agent.name):
                 continue  # the give-way owns the navigator until it hands the goal back
             result = navigator.last_result
-            task = self.active_tasks.pop(agent.name, None)
-            if task is not None and result is not None:
-                outcome = outcome_of(agent.name, task, result, now, agent.path_length_m)
-                self._task_outcomes.append(outcome)
-                navigator.status = NavStatus.IDLE
-                logger.info("%s: task %d %s", agent.name, task.task_id, outcome.status.value)
+            if result is not None and self.tasks.finished(agent, result, now):
                 continue
             goal = self.goals.get(agent.name)
             if result is not None and result.succeeded:
@@ -402,14 +319,14 @@ class FleetMission:
             agent
             for agent in self.agents
             if agent.solo is None
-            and agent.name not in self.active_tasks
-            and agent.name not in self.disabled
+            and agent.name not in self.tasks.active
+            and agent.name not in self.tasks.disabled
         ]
         if merged and ready(self._last_decision_s, any(self.goals[a.name] is None for a in merged)):
             self._decide_shared(now, merged)
         for agent in self.agents:
             solo = agent.solo
-            if agent.name in self.disabled:
+            if agent.name in self.tasks.disabled:
                 continue
             if solo is not None and ready(solo.last_decision_s, self.goals[agent.name] is None):
                 self._decide_solo(now, agent, solo)
@@ -499,7 +416,8 @@ class FleetMission:
     def _drive(self, now: float) -> None:
         for agent in self.agents:
             costmap = agent.current_costmap()
-            if costmap is None or not agent.navigator.active or agent.name in self.disabled:
+            down = agent.name in self.tasks.disabled
+            if costmap is None or not agent.navigator.active or down:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
                 continue
             linear, angular = agent.navigator.update(now, agent.working_pose, costmap, self._dt)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -10,8 +11,12 @@ from fleetd.core.navigation.result import NavStatus
 from fleetd.core.planning.result import PlanStatus
 
 if TYPE_CHECKING:
+    from fleetd.core.fleet.agent import RobotAgent
+    from fleetd.core.fleet.mission import FleetMission
     from fleetd.core.geometry import Pose2D
     from fleetd.core.navigation.result import NavResult
+
+logger = logging.getLogger(__name__)
 
 TASK_GOAL = GoalOptions(relax_radius_m=0.2)
 """A task goal within a robot's radius of a wall is reached as near as the robot fits; the
@@ -136,3 +141,105 @@ def interrupted(
         retryable=not robot_ok,
         robot_ok=robot_ok,
     )
+
+
+class TaskBoard:
+    """The navigation tasks of one mission: who holds which, who is down, which runs ended.
+
+    Parameters
+    ----------
+    mission : FleetMission
+        The mission whose robots drive the tasks.
+    """
+
+    def __init__(self, mission: FleetMission) -> None:
+        self._mission = mission
+        self.active: dict[str, ActiveTask] = {}
+        self.disabled: set[str] = set()
+        self._outcomes: list[TaskOutcome] = []
+
+    def idle_robots(self) -> dict[str, Pose2D]:
+        """Robots that may take a task now, with their shared-frame poses.
+
+        Merged, not disabled, not holding a task; during exploration they leave their frontier
+        for the task.
+        """
+        return {
+            agent.name: agent.working_pose
+            for agent in self._mission.agents
+            if agent.merged and agent.name not in self.active and agent.name not in self.disabled
+        }
+
+    def start(self, bot: str, task_id: int, goal: Pose2D) -> None:
+        """Send a robot to a task's goal (shared frame); it stops exploring until the task ends.
+
+        Raises
+        ------
+        ValueError
+            The robot is unknown, disabled, not merged yet, or holds another task.
+        """
+        mission = self._mission
+        agent = mission.agent(bot)
+        held = self.active.get(bot)
+        why = (
+            "is disabled"
+            if bot in self.disabled
+            else "has no place in the shared map yet"
+            if not agent.merged
+            else f"holds task {held.task_id}"
+            if held is not None
+            else ""
+        )
+        if why:
+            raise ValueError(f"{bot} cannot take task {task_id}: it {why}")
+        now = mission.backend.time_s
+        mission.release(bot)
+        self.active[bot] = ActiveTask(task_id, goal, now, agent.path_length_m)
+        if not mission.traffic.redirect(bot, goal, TASK_GOAL):
+            agent.navigator.start(goal, now, agent.working_pose, TASK_GOAL)
+        logger.info("%s: task %d to (%.2f, %.2f)", bot, task_id, goal.x, goal.y)
+
+    def cancel(self, bot: str, reason: str = "canceled") -> TaskOutcome | None:
+        """Stop a robot's task; returns its (canceled) outcome, None if it held none."""
+        task = self.active.pop(bot, None)
+        if task is None:
+            return None
+        agent = self._stop(bot, reason)
+        now = self._mission.backend.time_s
+        return interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=True)
+
+    def disable(self, bot: str, reason: str = "disabled") -> None:
+        """Fault: the robot stops for good; a task it held fails retryably (robot down)."""
+        self.disabled.add(bot)
+        self._mission.release(bot)
+        agent = self._stop(bot, reason)
+        now = self._mission.backend.time_s
+        task = self.active.pop(bot, None)
+        if task is not None:
+            self._outcomes.append(
+                interrupted(bot, task, now, agent.path_length_m, reason, robot_ok=False)
+            )
+        logger.info("fault: %s disabled at sim time %.1f s (%s)", bot, now, reason)
+
+    def _stop(self, bot: str, reason: str) -> RobotAgent:
+        agent = self._mission.agent(bot)
+        self._mission.traffic.redirect(bot, None, None)
+        agent.navigator.cancel(self._mission.backend.time_s, reason)
+        agent.navigator.status = NavStatus.IDLE
+        return agent
+
+    def finished(self, agent: RobotAgent, result: NavResult, now_s: float) -> bool:
+        """Record a robot's ended goal if it was a task's; False when it was not a task."""
+        task = self.active.pop(agent.name, None)
+        if task is None:
+            return False
+        outcome = outcome_of(agent.name, task, result, now_s, agent.path_length_m)
+        self._outcomes.append(outcome)
+        agent.navigator.status = NavStatus.IDLE
+        logger.info("%s: task %d %s", agent.name, task.task_id, outcome.status.value)
+        return True
+
+    def pop_outcomes(self) -> list[TaskOutcome]:
+        """The task runs that ended since the last call, oldest first."""
+        outcomes, self._outcomes = self._outcomes, []
+        return outcomes
