@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fleetd.core.costmap.filters import CostmapFilters, SpeedZone
 from fleetd.core.costmap.fleet_costmap import RobotCostmap, StaticCostmap
 from fleetd.core.costmap.inflation_layer import InflationLayer
 from fleetd.core.costmap.obstacle_layer import ObstacleLayer
@@ -27,6 +28,7 @@ from fleetd.core.navigation.recovery import RecoverySettings
 from fleetd.core.planning.gridsearch import warm_up
 from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
+from fleetd.core.sim.patrol import patrol_routes
 from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
 from fleetd.core.world.catalog import resolve_world
 from fleetd.core.world.reachability import reachable_free_mask
@@ -101,6 +103,43 @@ def sim_settings(config: FleetConfig) -> SimSettings:
             max_linear_mps=robots.max_linear_speed, max_angular_radps=robots.max_angular_speed
         ),
         seed=sim.seed,
+    )
+
+
+def add_obstacles(
+    config: FleetConfig, world: OccupancyMap, sim: PyBulletSim, starts: list[Pose2D]
+) -> None:
+    """Spawn the moving obstacles of ``[obstacles]`` on seeded routes clear of the starts."""
+    obstacles = config.obstacles
+    if obstacles.count == 0:
+        return
+    routes = patrol_routes(
+        world,
+        obstacles.count,
+        obstacles.radius_m,
+        np.random.default_rng(obstacles.seed),
+        keep_clear_xy=[(start.x, start.y) for start in starts],
+    )
+    if len(routes) < obstacles.count:
+        logger.warning(
+            "room for %d of %d moving obstacles in this world", len(routes), obstacles.count
+        )
+    for route in routes:
+        sim.add_obstacle(route, obstacles.radius_m, obstacles.speed_mps, obstacles.stop_distance_m)
+
+
+def build_filters(config: FleetConfig) -> CostmapFilters:
+    """Keepout zones, speed zones and lanes of ``[filters]``."""
+    filters = config.filters
+    return CostmapFilters(
+        keepout=filters.keepout,
+        speed_zones=tuple(
+            SpeedZone(polygon, speed)
+            for polygon, speed in zip(filters.speed_zones, filters.speed_limits_mps, strict=True)
+        ),
+        lanes=filters.lanes,
+        lane_width_m=filters.lane_width_m,
+        off_lane_cost=filters.off_lane_cost,
     )
 
 
@@ -236,11 +275,15 @@ def build_exploration(
     merger = plugins.mergers.create(merger_name, config.plugin_options(merger_name))
     # a merger that estimates the frames gets no start poses; the first robot anchors the frame
     known_starts = bool(getattr(merger, "uses_start_poses", True))
+    filters = build_filters(config)
     agents = []
     for index, start in enumerate(starts):
         name = f"bot{index}"
         sim.add_robot(name, start)
-        agents.append(build_agent(config, plugins, name, start, known_start=known_starts))
+        agent = build_agent(config, plugins, name, start, known_start=known_starts)
+        agent.filters = filters
+        agents.append(agent)
+    add_obstacles(config, world, sim, starts)
     reference = CoverageReference(
         reachable_free_mask(
             world.free_mask(),
@@ -252,6 +295,7 @@ def build_exploration(
         world.spec,
     )
     static_costmap = build_static_costmap(config)
+    static_costmap.filters = filters
     if not explore:
         static_costmap.min_extent = world.spec  # tasks may lie beyond the map built so far
     exploration = config.exploration

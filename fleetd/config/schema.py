@@ -55,6 +55,19 @@ class SimConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class ObstaclesConfig:
+    """[obstacles]: moving obstacles that patrol seeded routes through the world."""
+
+    count: int = setting(0, "number of moving obstacles", min=0, max=64)
+    radius_m: float = setting(0.15, "radius of each (cylindrical) obstacle, m", min=0.05, max=2.0)
+    speed_mps: float = setting(0.2, "travel speed along its route, m/s", min=0.01, max=5.0)
+    stop_distance_m: float = setting(
+        0.5, "an obstacle waits while a robot is this close ahead of it, m", min=0.0, max=10.0
+    )
+    seed: int = setting(0, "seed of the obstacles' routes", min=0)
+
+
+@dataclass(frozen=True, slots=True)
 class RobotsConfig:
     """[robots]: how many robots, where they start and how fast they may go."""
 
@@ -131,6 +144,28 @@ class CostmapConfig:
         "an obstacle mark not re-observed for this long is cleared, s (0 = marks never expire)",
         min=0.0,
         max=86400.0,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class FiltersConfig:
+    """[filters]: costmap filters in the shared map frame (m): keepout, speed zones, lanes."""
+
+    keepout: tuple[tuple[tuple[float, float], ...], ...] = setting(
+        (), "polygons robots must not enter, e.g. [[[0, 0], [1, 0], [1, 1]]]"
+    )
+    speed_zones: tuple[tuple[tuple[float, float], ...], ...] = setting(
+        (), "polygons with a speed limit each (speed_limits_mps)"
+    )
+    speed_limits_mps: tuple[float, ...] = setting(
+        (), "top speed in each of speed_zones, m/s (same count)"
+    )
+    lanes: tuple[tuple[tuple[float, float], ...], ...] = setting(
+        (), "polylines planners favour, e.g. [[[0, 0], [5, 0]]]"
+    )
+    lane_width_m: float = setting(0.8, "width of every lane, m", min=0.05, max=20.0)
+    off_lane_cost: int = setting(
+        60, "lowest cost (0..252) of a traversable cell off the lanes", min=0, max=252
     )
 
 
@@ -296,9 +331,11 @@ class FleetConfig:
     world: WorldConfig = field(default_factory=WorldConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     robots: RobotsConfig = field(default_factory=RobotsConfig)
+    obstacles: ObstaclesConfig = field(default_factory=ObstaclesConfig)
     mapping: MappingConfig = field(default_factory=MappingConfig)
     costmap: CostmapConfig = field(default_factory=CostmapConfig)
     planning: PlanningConfig = field(default_factory=PlanningConfig)
+    filters: FiltersConfig = field(default_factory=FiltersConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -415,6 +452,28 @@ def _consistency_problems(config: FleetConfig) -> list[tuple[str, str]]:
             f"{len(robots.starts)}, but {show('robots.count')}",
         ),
     ]
+    filters = config.filters
+    rules.append(
+        (
+            len(filters.speed_limits_mps) == len(filters.speed_zones),
+            "filters.speed_limits_mps",
+            f"{show('filters.speed_limits_mps')} needs one speed per polygon of filters.speed_zones"
+            f" ({len(filters.speed_zones)})",
+        )
+    )
+    for key, least in (("filters.keepout", 3), ("filters.speed_zones", 3), ("filters.lanes", 2)):
+        shapes = getattr(filters, key.split(".")[1])
+        short = [index for index, shape in enumerate(shapes) if len(shape) < least]
+        rules.append(
+            (not short, key, f"{key}[{short[0] if short else 0}] needs at least {least} points")
+        )
+    rules.append(
+        (
+            all(speed > 0 for speed in filters.speed_limits_mps),
+            "filters.speed_limits_mps",
+            f"{show('filters.speed_limits_mps')}: every speed must be > 0 m/s",
+        )
+    )
     fleet = {f"bot{index}" for index in range(robots.count)}
     for key in ("faults.stuck_bots", "faults.disabled_bots"):
         unknown = [name for name in getattr(config.faults, key.split(".")[1]) if name not in fleet]

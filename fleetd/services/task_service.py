@@ -18,7 +18,7 @@ from fleetd.core.navigation.result import NavStatus
 from fleetd.core.planning.result import PlanStatus
 from fleetd.core.tasks.allocation import UNREACHABLE, TaskOffer, allocate_tasks
 from fleetd.core.tasks.goals import check_goal
-from fleetd.core.tasks.model import TaskAssignment, TaskStatus
+from fleetd.core.tasks.model import TaskAssignment, TaskError, TaskStatus
 from fleetd.core.world.occupancy_map import OccupancyMap
 
 if TYPE_CHECKING:
@@ -161,6 +161,14 @@ class TaskService:
         merged = self.mission.merged
         known = None if merged is None else OccupancyMap(merged.occupancy(), merged.spec)
         check_goal(x, y, self.bounds, known)
+        filters = self.mission.static_costmap.filters
+        zone = None if filters is None else filters.keepout_at(x, y)
+        if zone is not None:
+            raise TaskError(
+                "goal",
+                f"({x:.3f}, {y:.3f}) lies in keepout zone {zone} (filters.keepout[{zone}])",
+                int(PlanStatus.GOAL_OCCUPIED),
+            )
         return await self.store.submit(x, y, priority=priority, key=key)
 
     async def cancel(self, task_id: int, reason: str = "canceled by request") -> Task:
@@ -253,7 +261,8 @@ class TaskService:
             return
         if not (mission.exploration_complete or self.settings.allocate_while_exploring):
             return
-        costmap = mission.static_costmap.costmap
+        static = mission.static_costmap
+        costmap = static.costmap
         if costmap is None:
             return
         self._last_cycle_s = now
@@ -266,6 +275,10 @@ class TaskService:
             for bot, pose in mission.tasks.idle_robots().items()
             if bot in available and not self._robots[bot].out_of_service
         }
+        if static.filters is not None and static.filters.keepout:
+            # a robot inside a keepout zone may drive out: price its tasks that way
+            inside = static.filters.zones_holding([(pose.x, pose.y) for pose in robots.values()])
+            costmap = static.exempting(inside) or costmap
         offers = [
             TaskOffer(
                 task.id, task.x, task.y, task.priority, frozenset(self._failed_by.get(task.id, ()))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from datetime import UTC, datetime, timedelta
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -52,7 +54,10 @@ def _goals(setup, count: int, seed: int) -> np.ndarray:
 async def _serve(plugins, tmp_path, overrides=None, faults=None, tasks=3, seed=0):
     config = FleetConfig().with_overrides({**BASE, **(overrides or {})})
     setup = build_exploration(config, plugins, explore=False, serve_tasks=True)
-    store = await TaskStore.open(tmp_path / "tasks.db")
+    origin = datetime.now(UTC)
+    store = await TaskStore.open(
+        tmp_path / "tasks.db", lambda: origin + timedelta(seconds=setup.sim.time_s)
+    )
     service = TaskService(
         setup.mission,
         store,
@@ -165,6 +170,59 @@ async def test_a_restart_resumes_the_active_task_with_the_same_robot(plugins, tm
         done = await store.get(active.id)
         assert done.status is TaskStatus.SUCCEEDED
         assert done.attempts == 0
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_moving_obstacles_are_seen_and_avoided_without_collisions(plugins, tmp_path):
+    overrides = {"obstacles.count": 4, "obstacles.speed_mps": 0.25}
+    setup, store, service, submitted = await _serve(
+        plugins, tmp_path, overrides=overrides, tasks=4, seed=1
+    )
+    try:
+        before = setup.sim.obstacle_poses()
+        assert len(before) == 4
+        await _run(service, 400.0)
+        tasks = [await store.get(task.id) for task in submitted]
+        assert all(task.status is TaskStatus.SUCCEEDED for task in tasks), tasks
+        assert setup.sim.collision_count() == 0
+        after = setup.sim.obstacle_poses()
+        assert max(a.distance_to(b) for a, b in zip(before, after, strict=True)) > 0.5
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_keepout_zones_are_left_refused_as_goals_and_speed_zones_slow_robots(
+    plugins, tmp_path
+):
+    probe = build_exploration(FleetConfig().with_overrides(BASE), plugins, explore=False)
+    start = probe.starts[0]
+    probe.close()
+    box = [[start.x - 0.6, start.y - 0.6], [start.x + 0.6, start.y - 0.6]]
+    box += [[start.x + 0.6, start.y + 0.6], [start.x - 0.6, start.y + 0.6]]
+    everywhere = [[-5.0, -5.0], [5.0, -5.0], [5.0, 5.0], [-5.0, 5.0]]
+    overrides = {
+        "filters.keepout": [box],
+        "filters.speed_zones": [everywhere],
+        "filters.speed_limits_mps": [0.1],
+    }
+    setup, store, service, submitted = await _serve(
+        plugins, tmp_path, overrides=overrides, tasks=2, seed=3
+    )
+    try:
+        with pytest.raises(TaskError, match="keepout zone 0") as refused:
+            await service.submit(start.x + 0.3, start.y)
+        assert refused.value.code == 306
+        await _run(service, 400.0)
+        tasks = [await store.get(task.id) for task in submitted]
+        assert all(task.status is TaskStatus.SUCCEEDED for task in tasks), tasks
+        # bot0 started inside the keepout zone and got out; nobody drove faster than 0.1 m/s
+        assert any(task.bot == "bot0" for task in tasks)
+        for task in tasks:
+            travel = (task.finished_at - task.started_at).total_seconds()
+            assert task.distance_m / travel <= 0.1 + 1e-6
     finally:
         await store.close()
         setup.close()

@@ -23,6 +23,7 @@ from fleetd.core.costmap.values import (
 )
 
 if TYPE_CHECKING:
+    from fleetd.core.costmap.filters import CostmapFilters
     from fleetd.core.costmap.inflation_layer import InflationLayer
     from fleetd.core.costmap.obstacle_layer import ObstacleLayer
     from fleetd.core.geometry import Pose2D
@@ -60,6 +61,10 @@ class StaticCostmap:
         self.min_extent: GridSpec | None = None
         """When set, every update covers at least this area (unknown where the map is not):
         robots serving tasks without exploring first may be sent beyond the map so far."""
+        self.filters: CostmapFilters | None = None
+        """Keepout zones and lanes applied after inflation (planning and allocation see them)."""
+        self._inflated: Costmap | None = None
+        self._exempting: dict[frozenset[int], Costmap] = {}
 
     def fresh(self) -> StaticCostmap:
         """An empty static costmap with the same settings (for another map)."""
@@ -84,8 +89,29 @@ class StaticCostmap:
         assert self.static_layer.cost is not None
         cost = self.inflation_layer.inflate(self.static_layer.cost, spec.resolution)
         cost.flags.writeable = False
-        self.costmap = Costmap(cost, spec, self.unknown_traversable, self.unknown_cost)
+        self._inflated = Costmap(cost, spec, self.unknown_traversable, self.unknown_cost)
+        self._exempting = {}
+        self.costmap = self._filtered(frozenset())
         return self.costmap
+
+    def exempting(self, zones: frozenset[int]) -> Costmap | None:
+        """The costmap with these keepout zones open, for robots inside them (None: no map)."""
+        if self._inflated is None:
+            return None
+        if not zones:
+            return self.costmap
+        if zones not in self._exempting:
+            self._exempting[zones] = self._filtered(zones)
+        return self._exempting[zones]
+
+    def _filtered(self, exempt: frozenset[int]) -> Costmap:
+        inflated = self._inflated
+        assert inflated is not None
+        if self.filters is None or not self.filters.active:
+            return inflated
+        cost = self.filters.apply(inflated.cost, inflated.spec, exempt)
+        cost.flags.writeable = False
+        return Costmap(cost, inflated.spec, self.unknown_traversable, self.unknown_cost)
 
 
 def pad_to_cover(

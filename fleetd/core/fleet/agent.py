@@ -17,6 +17,7 @@ from fleetd.core.navigation.collision_monitor import (
 )
 
 if TYPE_CHECKING:
+    from fleetd.core.costmap.filters import CostmapFilters
     from fleetd.core.costmap.fleet_costmap import RobotCostmap
     from fleetd.core.costmap.values import Costmap
     from fleetd.core.fleet.solo import SoloExploration
@@ -93,6 +94,8 @@ class RobotAgent:
         Returns this close to another robot's centre are that robot, m.
     collision_monitor : CollisionMonitorSettings or None
         Slow every command that would bring the body too close to a laser return (None: off).
+    filters : CostmapFilters or None
+        Speed zones cap the commanded speed where the robot is.
     """
 
     name: str
@@ -104,6 +107,7 @@ class RobotAgent:
     navigator: Navigator
     body_radius_m: float = 0.16
     collision_monitor: CollisionMonitorSettings | None = None
+    filters: CostmapFilters | None = None
     frame_in_shared: Pose2D | None = None
     map_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
     last_scan_stamp_s: float = -1.0
@@ -220,11 +224,17 @@ class RobotAgent:
         return points[novel[np.isfinite(scan.ranges)]]
 
     def guard(self, linear: float, angular: float) -> tuple[float, float]:
-        """A command as the wheels may take it: slowed by the collision monitor when on.
+        """A command as the wheels may take it: capped in speed zones, slowed by the collision
+        monitor when on.
 
         The latest scan's unmapped returns are carried to the current pose (they were kept in
         the map frame), so the robot's own motion since the sweep is accounted for.
         """
+        if self.filters is not None and self.filters.speed_zones and self.merged:
+            pose = self.working_pose
+            limit = self.filters.speed_limit_at(pose.x, pose.y)
+            if limit is not None:
+                linear = min(max(linear, -limit), limit)
         if self.collision_monitor is None:
             return linear, angular
         points = points_in_body_frame(self._scan_points_map, self.map_pose)

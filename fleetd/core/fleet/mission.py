@@ -247,9 +247,14 @@ class FleetMission:
     # -- stages ---------------------------------------------------------------------------------
 
     def _static_for(self, agent: RobotAgent) -> Costmap | None:
-        """The static costmap of the frame the robot works in."""
+        """The static costmap of the frame the robot works in (a keepout zone the robot is
+        inside stays open for it, so that it can drive out)."""
         if agent.solo is not None:
             return agent.solo.static.costmap
+        filters = self.static_costmap.filters
+        if filters is not None and filters.keepout:
+            pose = agent.working_pose
+            return self.static_costmap.exempting(filters.zones_holding([(pose.x, pose.y)]))
         return self.static_costmap.costmap
 
     def _others_xy(self) -> dict[str, list[tuple[float, float]]]:

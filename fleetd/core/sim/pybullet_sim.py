@@ -20,6 +20,7 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.sim.diffdrive import DiffDriveGeometry, integrate_wheel_odometry
 from fleetd.core.sim.lidar import LidarSpec, ranges_from_fractions, ray_segments
 from fleetd.core.sim.messages import LaserScan, Odometry
+from fleetd.core.sim.patrol import Patrol
 from fleetd.core.sim.wall_mesh import box_mesh
 from fleetd.core.world.boxes import wall_boxes
 
@@ -34,6 +35,8 @@ _WHEEL_JOINTS = (0, 1)
 _CASTER_LINK = 2
 _WHEEL_TORQUE_NM = 1.5
 _RELEASE_M = 0.01
+_ROBOT_RADIUS_M = 0.105
+"""The URDF body's radius plus a little, m (for the obstacles' stop rule)."""
 _BODY_ID = itemgetter(0)
 """A rayTestBatch result's hit body id (-1: no hit)."""
 _HIT_FRACTION = itemgetter(2)
@@ -74,6 +77,14 @@ class _Robot:
     stuck: bool = False
 
 
+@dataclass(slots=True)
+class _Obstacle:
+    body: int
+    patrol: Patrol
+    radius_m: float
+    stop_distance_m: float
+
+
 class PyBulletSim:
     """A simulated fleet in PyBullet; implements :class:`fleetd.core.sim.backend.RobotBackend`.
 
@@ -97,6 +108,7 @@ class PyBulletSim:
         self._step_count = 0
         self._robots: dict[str, _Robot] = {}
         self._robot_bodies: set[int] = set()
+        self._obstacles: list[_Obstacle] = []
         self._touching: set[tuple[int, int]] = set()
         self._collisions = 0
         pybullet.setGravity(0.0, 0.0, -9.81, physicsClientId=self._client)
@@ -157,6 +169,41 @@ class PyBulletSim:
         self._robot_bodies.add(body)
         self._apply_command(self._robots[name])
 
+    def add_obstacle(
+        self,
+        route_xy: np.ndarray,
+        radius_m: float = 0.15,
+        speed_mps: float = 0.2,
+        stop_distance_m: float = 0.5,
+    ) -> str:
+        """Add a moving obstacle (a cylinder as tall as the walls) patrolling a route.
+
+        It moves back and forth along ``route_xy`` (world frame, m) at ``speed_mps`` and, like a
+        careful person or another vehicle, stops while a robot is less than
+        ``stop_distance_m`` ahead of it; the robots must keep out of its way otherwise.
+        Returns its name (``obstacle0`` ...).
+        """
+        patrol = Patrol(route_xy, speed_mps)
+        pose = patrol.pose
+        shape = pybullet.createCollisionShape(
+            pybullet.GEOM_CYLINDER,
+            radius=radius_m,
+            height=WALL_HEIGHT_M,
+            physicsClientId=self._client,
+        )
+        body = pybullet.createMultiBody(
+            0,
+            shape,
+            basePosition=[pose.x, pose.y, 0.5 * WALL_HEIGHT_M],
+            physicsClientId=self._client,
+        )
+        self._obstacles.append(_Obstacle(body, patrol, radius_m, stop_distance_m))
+        return f"obstacle{len(self._obstacles) - 1}"
+
+    def obstacle_poses(self) -> list[Pose2D]:
+        """Where the moving obstacles are, in spawn order."""
+        return [obstacle.patrol.pose for obstacle in self._obstacles]
+
     def close(self) -> None:
         """Disconnect the physics client; the instance is unusable afterwards."""
         if self._client >= 0:
@@ -191,6 +238,8 @@ class PyBulletSim:
     def step(self, duration_s: float) -> None:
         """Advance physics by ``duration_s`` (rounded to whole physics steps)."""
         for _ in range(max(1, round(duration_s / self._dt))):
+            if self._obstacles:
+                self._move_obstacles()
             pybullet.stepSimulation(physicsClientId=self._client)
             self._step_count += 1
             self._update_odometry()
@@ -296,11 +345,35 @@ class PyBulletSim:
         self._touching = touching | (self._touching & near)
 
     def _body_name(self, body: int) -> str:
-        """A robot's name, or ``"a wall"`` for any other body."""
+        """A robot's or obstacle's name, or ``"a wall"`` for any other body."""
         for name, robot in self._robots.items():
             if robot.body == body:
                 return name
+        for index, obstacle in enumerate(self._obstacles):
+            if obstacle.body == body:
+                return f"obstacle{index}"
         return "a wall"
+
+    def _move_obstacles(self) -> None:
+        """Advance every obstacle one physics step, unless a robot is just ahead of it."""
+        robots = np.array([(pose.x, pose.y) for pose in map(self.true_pose, self._robots)])
+        robots = robots.reshape(-1, 2)
+        body_radius = _ROBOT_RADIUS_M
+        for obstacle in self._obstacles:
+            pose = obstacle.patrol.pose
+            offset = robots - (pose.x, pose.y)
+            distance = np.hypot(offset[:, 0], offset[:, 1])
+            gap = distance - body_radius - obstacle.radius_m
+            heading = np.array([math.cos(pose.theta), math.sin(pose.theta)])
+            ahead = offset @ heading > 0.3 * distance
+            blocked = bool(np.any((gap < obstacle.stop_distance_m) & ahead))
+            moved = obstacle.patrol.advance(self._dt, blocked)
+            pybullet.resetBasePositionAndOrientation(
+                obstacle.body,
+                [moved.x, moved.y, 0.5 * WALL_HEIGHT_M],
+                pybullet.getQuaternionFromEuler([0.0, 0.0, moved.theta]),
+                physicsClientId=self._client,
+            )
 
     def _sweep_lidar(self) -> None:
         if not self._robots:
