@@ -226,3 +226,33 @@ async def test_keepout_zones_are_left_refused_as_goals_and_speed_zones_slow_robo
     finally:
         await store.close()
         setup.close()
+
+
+async def test_a_task_given_while_exploring_pauses_that_robot_then_exploration_ends(
+    plugins, tmp_path
+):
+    config = FleetConfig().with_overrides({**BASE, "run.max_sim_time_s": 900.0})
+    setup = build_exploration(config, plugins, explore=True, serve_tasks=True)
+    store = await TaskStore.open(tmp_path / "tasks.db")
+    service = TaskService(setup.mission, store, plugins.create_allocator(config), setup.world.spec)
+    try:
+        await service.start()
+        await service.advance(5.0)
+        [goal] = _goals(setup, 1, seed=5)
+        task = await service.submit(float(goal[0]), float(goal[1]))
+        mission = setup.mission
+        while (await store.get(task.id)).status is not TaskStatus.SUCCEEDED:
+            await service.advance(1.0)
+            holder = next(iter(mission.tasks.active), None)
+            if holder is not None:
+                assert mission.goals[holder] is None, "a robot on a task has no frontier goal"
+            assert mission.backend.time_s < 400.0
+        assert mission.phase.value == "exploring"
+        while not mission.exploration_complete and mission.backend.time_s < 900.0:
+            await service.advance(5.0)
+        assert mission.exploration_complete
+        assert mission.phase.value == "serving"
+        assert mission.coverage.latest > 0.95
+    finally:
+        await store.close()
+        setup.close()
