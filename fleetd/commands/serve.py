@@ -130,6 +130,10 @@ async def _serve(
                 ),
                 scheduled,
                 setup.sim.stick,
+                {
+                    name: plugins.planners.create(name, config.plugin_options(name))
+                    for name in plugins.planners.names()
+                },
             )
             recovery = await service.start()
             if recovery.requeued or recovery.resumed:

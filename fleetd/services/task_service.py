@@ -13,6 +13,7 @@ import logging
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from fleetd.core.fleet.compute_path import compute_path_to_pose
 from fleetd.core.geometry import Pose2D
 from fleetd.core.navigation.result import NavStatus
 from fleetd.core.planning.result import PlanStatus
@@ -22,12 +23,14 @@ from fleetd.core.tasks.model import TaskAssignment, TaskError, TaskStatus
 from fleetd.core.world.occupancy_map import OccupancyMap
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
+    from collections.abc import Callable, Mapping
 
     from fleetd.core.allocation.protocol import Allocator
     from fleetd.core.fleet.mission import FleetMission
     from fleetd.core.fleet.task_driving import TaskOutcome
     from fleetd.core.grid import GridSpec
+    from fleetd.core.planning.protocol import Planner
+    from fleetd.core.planning.result import PlanResult
     from fleetd.core.tasks.model import Recovery, Task
     from fleetd.store import TaskStore
 
@@ -105,6 +108,8 @@ class TaskService:
         Faults to inject.
     stick : callable, optional
         Locks a robot's wheels (the simulator's fault switch), for ``"stick"`` faults.
+    planners : mapping of str to Planner, optional
+        The installed planners, by name, for :meth:`compute_path` requests naming one.
     """
 
     def __init__(
@@ -116,6 +121,7 @@ class TaskService:
         settings: ServiceSettings | None = None,
         faults: list[ScheduledFault] | None = None,
         stick: Callable[[str], None] | None = None,
+        planners: Mapping[str, Planner] | None = None,
     ) -> None:
         self.mission = mission
         self.store = store
@@ -125,6 +131,7 @@ class TaskService:
         self.stats = ServiceStats()
         self._faults = sorted(faults or [], key=lambda fault: fault.at_s)
         self._stick = stick
+        self.planners = dict(planners or {})
         self._robots = {agent.name: _RobotRecord() for agent in mission.agents}
         self._failed_by: dict[int, set[str]] = {}
         self._unreachable_since: dict[int, float] = {}
@@ -177,6 +184,33 @@ class TaskService:
         if task.status is TaskStatus.ACTIVE and task.bot is not None:
             self.mission.tasks.cancel(task.bot, reason)
         return await self.store.cancel(task_id, reason)
+
+    async def compute_path(
+        self,
+        bot: str,
+        goal: Pose2D,
+        *,
+        start: Pose2D | None = None,
+        planner_id: str | None = None,
+        timeout_s: float = 1.0,
+    ) -> PlanResult:
+        """ComputePathToPose for one robot (shared frame); planning runs off the event loop.
+
+        Raises
+        ------
+        ValueError
+            An unknown robot (naming the fleet).
+        """
+        agent = self.mission.agent(bot)
+        return await asyncio.to_thread(
+            compute_path_to_pose,
+            agent,
+            goal,
+            start=start,
+            planner_id=planner_id,
+            planners=self.planners,
+            timeout_s=timeout_s,
+        )
 
     async def unfinished(self) -> int:
         """How many tasks are pending or active."""

@@ -10,6 +10,8 @@ from scipy import ndimage
 
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
+from fleetd.core.geometry import Pose2D
+from fleetd.core.planning.result import PlanStatus
 from fleetd.core.tasks import TaskError, TaskStatus
 from fleetd.core.world.reachability import reachable_free_mask
 from fleetd.plugins.manager import PluginManager
@@ -253,6 +255,32 @@ async def test_a_task_given_while_exploring_pauses_that_robot_then_exploration_e
         assert mission.exploration_complete
         assert mission.phase.value == "serving"
         assert mission.coverage.latest > 0.95
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_compute_path_to_pose_from_the_robot_or_a_given_start_names_bad_planners(
+    plugins, tmp_path
+):
+    setup, store, service, _ = await _serve(plugins, tmp_path, tasks=1)
+    try:
+        service.planners = {"astar": plugins.planners.create("astar", {})}
+        await service.advance(1.0)
+        [goal] = _goals(setup, 1, seed=7)
+        target = Pose2D(float(goal[0]), float(goal[1]))
+        result = await service.compute_path("bot1", target, planner_id="astar")
+        assert result.ok, result.message
+        assert np.allclose(result.path_xy[-1], goal)
+        assert result.planning_time_s > 0.0 and result.length_m > 0.0
+        start = Pose2D(*result.path_xy[len(result.path_xy) // 2])
+        from_start = await service.compute_path("bot1", target, start=start)
+        assert from_start.ok and from_start.length_m < result.length_m
+        unknown = await service.compute_path("bot1", target, planner_id="rrt")
+        assert unknown.status == PlanStatus.INVALID_PLANNER
+        assert "installed: astar" in unknown.message
+        with pytest.raises(ValueError, match="no robot named 'bot9'"):
+            await service.compute_path("bot9", target)
     finally:
         await store.close()
         setup.close()
