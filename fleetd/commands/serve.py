@@ -241,7 +241,11 @@ def run_serve(
 ) -> int:
     """Serve a task file; exit code 0 when every task ended, 1 when the time limit came first."""
     rows = read_task_file(tasks_file)
-    summary = asyncio.run(_serve(config, plugins, rows, explore_first))
+    try:
+        summary = asyncio.run(_serve(config, plugins, rows, explore_first))
+    except KeyboardInterrupt:
+        logger.warning("interrupted: %s keeps every task for the next run", database_path(config))
+        return 1
     if as_json:
         sys.stdout.write(json.dumps(asdict(summary)) + "\n")
     else:
