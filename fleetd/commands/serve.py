@@ -116,6 +116,11 @@ async def _serve(
     started = time.perf_counter()
     try:
         async with open_store(database, sim_clock) as store:
+            # an earlier run's sim clock may have run ahead of the wall clock: start after it,
+            # so that time in the queue never goes backwards
+            latest = await store.latest_timestamp()
+            if latest is not None and latest >= origin:
+                origin = latest + timedelta(seconds=1)
             service = TaskService(
                 mission,
                 store,

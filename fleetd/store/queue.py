@@ -151,6 +151,16 @@ class TaskStore:
             rows = await self._rows("SELECT namespace FROM AvailableBots ORDER BY id")
         return [row[0] for row in rows]
 
+    async def latest_timestamp(self) -> datetime | None:
+        """The latest time any task was added, started or finished (None: empty queue)."""
+        async with self._serial:
+            rows = await self._rows(
+                "SELECT max(max(timestamp_added, coalesce(timestamp_started, ''), "
+                "coalesce(timestamp_finished, ''))) FROM Tasks"
+            )
+        latest = rows[0][0] if rows else None
+        return datetime.fromisoformat(latest) if latest else None
+
     async def counts(self) -> dict[TaskStatus, int]:
         """How many tasks are in each state."""
         async with self._serial:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sqlite3
+from datetime import UTC, datetime
 
 import pytest
 
@@ -256,3 +257,19 @@ async def test_fault_switch_takes_a_robot_out_of_the_pool(store):
         await store.set_available("bot0", True)
     await store.set_available("bot1", True)
     assert "bot1" in await store.available_bots()
+
+
+async def test_latest_timestamp_covers_every_state(tmp_path):
+    moments = iter(datetime(2026, 1, 1, 0, 0, second, tzinfo=UTC) for second in range(60))
+    queue = await TaskStore.open(tmp_path / "tasks.db", lambda: next(moments))
+    try:
+        assert await queue.latest_timestamp() is None
+        await queue.register_bots(["bot0"])
+        task = await queue.submit(1.0, 1.0)
+        await queue.assign([TaskAssignment(task.id, "bot0", Pose2D(0, 0))])
+        done = await queue.finish(task.id)
+        assert await queue.latest_timestamp() == done.finished_at
+        later = await queue.submit(2.0, 2.0)
+        assert await queue.latest_timestamp() == later.added_at
+    finally:
+        await queue.close()
