@@ -7,6 +7,7 @@ import pytest
 
 from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
 from fleetd.core.exploration.blacklist import GoalBlacklist
+from fleetd.core.exploration.frontiers import detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
@@ -135,3 +136,27 @@ def test_closed_map_is_complete():
 def test_bad_options_name_the_option(options):
     with pytest.raises(ValueError, match=next(iter(options))):
         FrontierStrategy(options)
+
+
+def test_area_gain_prefers_the_frontier_onto_more_unknown_space():
+    # known 3..7 m; beyond x = 7 m the corridor is closed 0.5 m on (a pocket), beyond x = 3 m
+    # it stays unknown: a robot a little nearer the pocket still heads for the open side
+    occupancy = corridor(60, 140)
+    occupancy[:, 150:] = 100
+    robot = idle("a", 5.4)
+    by_length = FrontierStrategy({"area_gain_weight": 0.0}).decide(view_of(occupancy, [robot]))
+    by_area = FrontierStrategy({"area_gain_weight": 0.6}).decide(view_of(occupancy, [robot]))
+    assert by_length.goals["a"].x > 6.8
+    assert by_area.goals["a"].x < 3.2
+
+
+def test_area_gain_is_discounted_where_another_robot_is_already_going():
+    occupancy = corridor(60, 140)
+    going_left = RobotSnapshot("a", Pose2D(3.5, 1.5, 0.0), Pose2D(3.0, 1.5, 0.0), False)
+    strategy = FrontierStrategy({"area_gain_weight": 0.6, "gain_weight": 0.0})
+    view = view_of(occupancy, [going_left, idle("b", 4.6)])
+    frontiers = detect_frontiers(view.occupancy, SPEC, view.costmap.passable(), min_cells=8)
+    gains = strategy._area_gains(view, frontiers)
+    left = int(np.argmin([frontier.goal_xy[0] for frontier in frontiers]))
+    assert gains[1, left] < 0.5 * gains[0, left]  # b sees little left where a is going
+    assert strategy.decide(view).goals.get("b", Pose2D(0.0, 0.0)).x > 6.8

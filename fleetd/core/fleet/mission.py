@@ -55,7 +55,7 @@ class MissionPhase(Enum):
 
 @dataclass(frozen=True, slots=True)
 class MissionSettings:
-    """Rates and stop conditions of an exploration mission.
+    """Rates, phases and stop conditions of a fleet mission.
 
     Attributes
     ----------
@@ -108,7 +108,7 @@ class MissionStats:
 
 
 class FleetMission:
-    """Explores a world with a fleet until no reachable frontier is left.
+    """Explores a world with a fleet until no reachable frontier is left, and drives tasks.
 
     Parameters
     ----------

@@ -99,7 +99,9 @@ def test_three_robots_share_the_work_without_colliding(plugins):
 def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_cells):
     """Seed 3 of the 25 m office starts two robots in a room whose doorway they first see at a
     slant: a frontier of fewer than 15 cells. With a 15-cell minimum the mission wrongly ended
-    at 28 s with 5.6 % coverage; the default (8) must keep exploring."""
+    at 28 s with 5.6 % coverage; the default (8) must keep exploring. (The scenario is the one
+    of length-only gains, as when it was found: with the area gain the robots' first moves
+    differ and they see the doorway straighter.)"""
     config = FleetConfig().with_overrides(
         {
             "world.size_m": 25.0,
@@ -109,6 +111,7 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
             "robots.start_mode": "close",
             "run.max_sim_time_s": 60.0,
             "plugins.frontier.min_frontier_cells": min_frontier_cells,
+            "plugins.frontier.area_gain_weight": 0.0,
         }
     )
     setup = build_exploration(config, plugins)
