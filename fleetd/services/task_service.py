@@ -135,6 +135,7 @@ class TaskService:
         self._robots = {agent.name: _RobotRecord() for agent in mission.agents}
         self._failed_by: dict[int, set[str]] = {}
         self._unreachable_since: dict[int, float] = {}
+        self._notes: dict[int, str] = {}
         self._last_cycle_s = -1e9
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -331,7 +332,14 @@ class TaskService:
                 assert task.bot is not None
                 mission.tasks.start(task.bot, task.id, Pose2D(task.x, task.y))
             self.stats.assigned += len(assignments)
-        await self.store.note_pending(cycle.waiting)
+        changed = {
+            task_id: reason
+            for task_id, reason in cycle.waiting.items()
+            if self._notes.get(task_id) != reason
+        }
+        if changed:  # a waiting task's reason is written when it changes, not every cycle
+            await self.store.note_pending(changed)
+        self._notes = dict(cycle.waiting)
         await self._fail_long_unreachable(cycle.waiting, now)
 
     async def _fail_long_unreachable(self, waiting: dict[int, str], now: float) -> None:
