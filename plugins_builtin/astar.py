@@ -20,6 +20,7 @@ from fleetd.core.planning.gridsearch import GridSearchResult, SearchStatus, asta
 from fleetd.core.planning.protocol import check_endpoints
 from fleetd.core.planning.result import PlanResult, PlanStatus, polyline_length
 from fleetd.plugins.markers import hookimpl
+from fleetd.plugins.options import checked_options
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
@@ -54,12 +55,7 @@ class AStarPlanner:
     name = "astar"
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(_DEFAULTS))
-        if unknown:
-            raise ValueError(
-                f"astar: unknown option {unknown[0]!r}; valid options: {', '.join(_DEFAULTS)}"
-            )
+        options = checked_options("astar", options, _DEFAULTS)
         settings = {**_DEFAULTS, **options}
         cost_weight = settings["cost_weight"]
         if (

@@ -26,6 +26,7 @@ from scipy.interpolate import BSpline
 from fleetd.core.navigation.path import cumulative_length, resample_polyline
 from fleetd.core.planning.smoothing import SmoothResult, blocked_samples, curvature
 from fleetd.plugins.markers import hookimpl
+from fleetd.plugins.options import checked_options
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
@@ -74,12 +75,7 @@ class BSplineSmoother:
     name = "bspline"
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(_DEFAULTS))
-        if unknown:
-            raise ValueError(
-                f"bspline: unknown option {unknown[0]!r}; known: {', '.join(sorted(_DEFAULTS))}"
-            )
+        options = checked_options("bspline", options, _DEFAULTS)
         settings = {**_DEFAULTS, **options}
         for key, value in settings.items():
             if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:

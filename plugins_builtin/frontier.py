@@ -38,6 +38,7 @@ from fleetd.core.exploration.unknown_area import overlap_counts, summed_area, wi
 from fleetd.core.geometry import Pose2D
 from fleetd.core.planning.coarse_distance import distance_matrix
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 _DEFAULTS: dict[str, float] = {
     "min_frontier_cells": 8,
@@ -61,12 +62,7 @@ class FrontierStrategy:
     name = "frontier"
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(_DEFAULTS))
-        if unknown:
-            raise ValueError(
-                f"frontier: unknown option {unknown[0]!r}; valid: {', '.join(sorted(_DEFAULTS))}"
-            )
+        options = checked_options("frontier", options, _DEFAULTS)
         settings = {**_DEFAULTS, **options}
         for key, value in settings.items():
             if not isinstance(value, int | float) or isinstance(value, bool) or value < 0:

@@ -10,6 +10,7 @@ import numpy as np
 from fleetd.core.allocation.matrix import validated_cost
 from fleetd.core.allocation.protocol import Assignment
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 
 class GreedyAllocator:
@@ -19,8 +20,7 @@ class GreedyAllocator:
     exclusive = True
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        if options:
-            raise ValueError(f"greedy: unknown option {sorted(options)[0]!r}; it takes none")
+        checked_options("greedy", options, ())
 
     def assign(self, cost: np.ndarray) -> list[Assignment]:
         """Return the greedy assignment, unreachable pairs excluded."""

@@ -16,6 +16,7 @@ from scipy.optimize import linear_sum_assignment
 from fleetd.core.allocation.matrix import validated_cost
 from fleetd.core.allocation.protocol import Assignment
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 _OPTIONS = ("dummy_cost",)
 
@@ -27,12 +28,7 @@ class HungarianAllocator:
     exclusive = True
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"hungarian: unknown option {unknown[0]!r}; valid: {', '.join(_OPTIONS)}"
-            )
+        options = checked_options("hungarian", options, _OPTIONS)
         self.dummy_cost = float(options.get("dummy_cost", 1e6))
 
     def assign(self, cost: np.ndarray) -> list[Assignment]:

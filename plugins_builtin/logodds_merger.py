@@ -8,6 +8,7 @@ from typing import Any
 from fleetd.core.merging.logodds_fusion import fuse_log_odds
 from fleetd.core.merging.maps import MergedMap, RobotMap
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 _OPTIONS = ("l_min", "l_max")
 
@@ -20,12 +21,7 @@ class LogOddsMerger:
     """The robots' start poses place their maps (known start poses)."""
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"logodds: unknown option {unknown[0]!r}; valid: {', '.join(_OPTIONS)}"
-            )
+        options = checked_options("logodds", options, _OPTIONS)
         self.l_min = float(options.get("l_min", -2.0))
         self.l_max = float(options.get("l_max", 3.5))
 

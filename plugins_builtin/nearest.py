@@ -14,6 +14,7 @@ import numpy as np
 from fleetd.core.allocation.matrix import validated_cost
 from fleetd.core.allocation.protocol import Assignment
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 
 class NearestAllocator:
@@ -24,8 +25,7 @@ class NearestAllocator:
     """Targets are not exclusive: several robots may be sent to one target."""
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        if options:
-            raise ValueError(f"nearest: unknown option {sorted(options)[0]!r}; it takes none")
+        checked_options("nearest", options, ())
 
     def assign(self, cost: np.ndarray) -> list[Assignment]:
         """Return, for every robot with a reachable target, its cheapest one."""

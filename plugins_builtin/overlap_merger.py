@@ -17,6 +17,7 @@ from fleetd.core.merging.overlap import OverlapOptions, estimate_transform, refi
 from fleetd.core.merging.overlap_score import GridMasks
 from fleetd.core.merging.warp import fuse_warped, plan_warp, transformed_bounds
 from fleetd.plugins import hookimpl
+from fleetd.plugins.options import checked_options
 
 logger = logging.getLogger(__name__)
 
@@ -79,12 +80,8 @@ class OverlapMerger:
     """The mission builds the robots' maps without their start poses for this merger."""
 
     def __init__(self, options: Mapping[str, Any] | None = None) -> None:
-        options = dict(options or {})
         match_fields = {field.name for field in dataclasses.fields(OverlapOptions)}
-        valid = sorted(set(_MERGER_OPTIONS) | match_fields)
-        unknown = sorted(set(options) - set(valid))
-        if unknown:
-            raise ValueError(f"overlap: unknown option {unknown[0]!r}; valid: {', '.join(valid)}")
+        options = checked_options("overlap", options, set(_MERGER_OPTIONS) | match_fields)
         settings = {**_MERGER_OPTIONS, **{k: v for k, v in options.items() if k in _MERGER_OPTIONS}}
         self.l_min = float(settings["l_min"])
         self.l_max = float(settings["l_max"])
