@@ -183,15 +183,7 @@ def _near(mask: np.ndarray, radius: int) -> np.ndarray:
     """``mask`` dilated by ``radius`` samples along the path."""
     if radius <= 0 or not mask.any():
         return mask.copy()
-    hits = np.flatnonzero(mask)
-    near = np.zeros_like(mask)
-    starts = np.maximum(hits - radius, 0)
-    ends = np.minimum(hits + radius + 1, len(mask))
-    delta = np.zeros(len(mask) + 1, dtype=np.int64)
-    np.add.at(delta, starts, 1)
-    np.add.at(delta, ends, -1)
-    near[:] = np.cumsum(delta[:-1]) > 0
-    return near
+    return np.convolve(mask, np.ones(2 * radius + 1), mode="same") > 0
 
 
 @hookimpl

@@ -136,6 +136,7 @@ class TaskService:
         self._failed_by: dict[int, set[str]] = {}
         self._unreachable_since: dict[int, float] = {}
         self._notes: dict[int, str] = {}
+        self._known: tuple[object, OccupancyMap] | None = None
         self._last_cycle_s = -1e9
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -166,9 +167,7 @@ class TaskService:
             A goal that is not finite, outside the world, or inside a known wall; a bad
             priority or key. Nothing is queued.
         """
-        merged = self.mission.merged
-        known = None if merged is None else OccupancyMap(merged.occupancy(), merged.spec)
-        check_goal(x, y, self.bounds, known)
+        check_goal(x, y, self.bounds, self._known_map())
         filters = self.mission.static_costmap.filters
         zone = None if filters is None else filters.keepout_at(x, y)
         if zone is not None:
@@ -178,6 +177,15 @@ class TaskService:
                 int(PlanStatus.GOAL_OCCUPIED),
             )
         return await self.store.submit(x, y, priority=priority, key=key)
+
+    def _known_map(self) -> OccupancyMap | None:
+        """The merged map as occupancy, converted once per map update (not per submission)."""
+        merged = self.mission.merged
+        if merged is None:
+            return None
+        if self._known is None or self._known[0] is not merged:
+            self._known = (merged, OccupancyMap(merged.occupancy(), merged.spec))
+        return self._known[1]
 
     async def cancel(self, task_id: int, reason: str = "canceled by request") -> Task:
         """Cancel a pending or active task (its robot stops and becomes available)."""
