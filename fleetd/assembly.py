@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,6 +21,7 @@ from fleetd.core.grid import GridSpec
 from fleetd.core.localization.pose_source import make_pose_source
 from fleetd.core.mapping.logodds_map import LogOddsMap
 from fleetd.core.metrics.coverage import CoverageReference
+from fleetd.core.metrics.map_agreement import MapAgreementReference
 from fleetd.core.navigation.collision_monitor import CollisionMonitorSettings
 from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
@@ -28,6 +29,7 @@ from fleetd.core.navigation.recovery import RecoverySettings
 from fleetd.core.planning.gridsearch import warm_up
 from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
+from fleetd.core.sim.odometry_noise import OdometryNoise
 from fleetd.core.sim.patrol import patrol_routes
 from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
 from fleetd.core.world.catalog import resolve_world
@@ -102,6 +104,7 @@ def sim_settings(config: FleetConfig) -> SimSettings:
         drive=DiffDriveGeometry(
             max_linear_mps=robots.max_linear_speed, max_angular_radps=robots.max_angular_speed
         ),
+        odometry_noise=OdometryNoise(**asdict(config.odometry)),
         seed=sim.seed,
     )
 
@@ -223,18 +226,19 @@ def build_agent(
 ) -> RobotAgent:
     """One robot's onboard stack."""
     mapping = config.mapping
+    mapper = LogOddsMap(
+        mapping.resolution,
+        l_occ=mapping.l_occ,
+        l_free=mapping.l_free,
+        l_min=mapping.l_min,
+        l_max=mapping.l_max,
+    )
     return RobotAgent(
         name=name,
         start_in_world=start,
         known_start=known_start,
-        pose_source=make_pose_source(mapping.pose_source, start),
-        mapper=LogOddsMap(
-            mapping.resolution,
-            l_occ=mapping.l_occ,
-            l_free=mapping.l_free,
-            l_min=mapping.l_min,
-            l_max=mapping.l_max,
-        ),
+        pose_source=make_pose_source(mapping.pose_source, start, mapper),
+        mapper=mapper,
         costmap=build_robot_costmap(config),
         body_radius_m=config.robots.radius_m + 0.05,
         navigator=build_navigator(config, plugins),
@@ -320,6 +324,9 @@ def build_exploration(
             serve_tasks=serve_tasks,
         ),
         reference=reference,
+        map_reference=MapAgreementReference(
+            world.occupied_mask() | world.unknown_mask(), world.spec
+        ),
         shared_frame_in_world=None if known_starts else starts[0],
         blacklist=GoalBlacklist(
             exploration.blacklist_radius_m,

@@ -183,7 +183,9 @@ def _near(mask: np.ndarray, radius: int) -> np.ndarray:
     """``mask`` dilated by ``radius`` samples along the path."""
     if radius <= 0 or not mask.any():
         return mask.copy()
-    return np.convolve(mask, np.ones(2 * radius + 1), mode="same") > 0
+    # "full" then centred: mode="same" returns the kernel's length when it is the longer one
+    dilated = np.convolve(mask, np.ones(2 * radius + 1), mode="full")
+    return dilated[radius : radius + len(mask)] > 0
 
 
 @hookimpl

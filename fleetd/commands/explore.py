@@ -78,6 +78,22 @@ def format_summary(summary: ExplorationSummary, out_dir: Path) -> str:
         return "not reached" if value is None else f"{value:.1f} s"
 
     lengths = ", ".join(f"{length:.1f}" for length in summary.path_length_m)
+    localization = [f"  poses           {summary.pose_source}"]
+    if summary.ate_m:
+        errors = ", ".join(
+            f"{m:.2f} m / {deg:.1f} deg"
+            for m, deg in zip(summary.ate_m, summary.ate_deg, strict=True)
+        )
+        localization.append(f"  ATE             {errors}")
+    matching = summary.scan_matching
+    if matching:
+        localization.append(
+            f"  scan matching   {matching['accepted']} of {matching['scans']} scans matched, "
+            f"{matching['fallbacks']} fell back to odometry, "
+            f"{matching['median_match_ms']:.1f} ms median"
+        )
+    if summary.map_agreement is not None:
+        localization.append(f"  map agreement   {100.0 * summary.map_agreement:.2f} %")
     return "\n".join(
         [
             f"exploration {'complete' if summary.complete else 'incomplete'} ({summary.phase})",
@@ -88,6 +104,7 @@ def format_summary(summary: ExplorationSummary, out_dir: Path) -> str:
             f"  path length     {lengths} m",
             f"  collisions      {summary.collisions}",
             f"  goals           {summary.goals_assigned} assigned, {summary.goals_failed} failed",
+            *localization,
             f"  outputs         {out_dir}/map.yaml, map.pgm, coverage.csv, summary.json",
         ]
     )

@@ -55,6 +55,52 @@ class SimConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class OdometryConfig:
+    """[odometry]: errors of the simulated wheel odometry (all 0 = perfect odometry).
+
+    The defaults drift visibly within minutes, like a real base: about 1 % in distance, 2 %
+    in rotation, a random walk of a few degrees per 10 m and a short wheel slip every minute.
+    They matter only where poses come from the wheels (``mapping.pose_source`` odometry or
+    plicp).
+    """
+
+    translation_scale_error: float = setting(
+        0.01,
+        "systematic: reported distance is (1 + this) times the distance driven",
+        min=-0.5,
+        max=0.5,
+    )
+    rotation_scale_error: float = setting(
+        0.02,
+        "systematic: reported rotation is (1 + this) times the angle turned",
+        min=-0.5,
+        max=0.5,
+    )
+    translation_variance_per_m: float = setting(
+        2e-4, "random: variance of the distance error per metre driven, m^2/m", min=0.0, max=1.0
+    )
+    rotation_variance_per_rad: float = setting(
+        5e-4,
+        "random: variance of the heading error per radian turned, rad^2/rad",
+        min=0.0,
+        max=1.0,
+    )
+    rotation_variance_per_m: float = setting(
+        3e-4, "random: variance of the heading error per metre driven, rad^2/m", min=0.0, max=1.0
+    )
+    slip_rate_hz: float = setting(
+        1.0 / 60.0, "mean rate of wheel-slip events per robot, 1/s", min=0.0, max=100.0
+    )
+    slip_duration_s: float = setting(0.3, "duration of one wheel slip, s", min=0.0, max=60.0)
+    slip_fraction: float = setting(
+        0.3,
+        "extra rotation a slipping wheel reports, as a fraction of what it rolled",
+        min=0.0,
+        max=10.0,
+    )
+
+
+@dataclass(frozen=True, slots=True)
 class ObstaclesConfig:
     """[obstacles]: moving obstacles that patrol seeded routes through the world."""
 
@@ -330,6 +376,7 @@ class FleetConfig:
 
     world: WorldConfig = field(default_factory=WorldConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
     robots: RobotsConfig = field(default_factory=RobotsConfig)
     obstacles: ObstaclesConfig = field(default_factory=ObstaclesConfig)
     mapping: MappingConfig = field(default_factory=MappingConfig)

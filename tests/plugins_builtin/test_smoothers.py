@@ -13,7 +13,7 @@ from fleetd.core.navigation.path import polyline_length
 from fleetd.core.planning.smoothing import PathSmoother, blocked_samples
 from fleetd.plugins.manager import PluginManager
 from plugins_builtin.astar import AStarPlanner
-from plugins_builtin.bspline import BSplineSmoother
+from plugins_builtin.bspline import BSplineSmoother, _near
 
 RESOLUTION = 0.05
 
@@ -119,3 +119,12 @@ def test_bspline_keeps_short_paths_and_rejects_bad_options():
         BSplineSmoother({"degree": 5})
     with pytest.raises(ValueError, match="max_curvature must be a positive number"):
         BSplineSmoother({"max_curvature": 0})
+
+
+def test_path_mask_dilation_keeps_the_path_length_for_wide_radii():
+    # a short path whose dilation radius exceeds its length (this once broadcast-failed)
+    mask = np.zeros(13, dtype=bool)
+    mask[6] = True
+    assert np.array_equal(_near(mask, 12), np.ones(13, dtype=bool))
+    assert np.array_equal(np.flatnonzero(_near(mask, 2)), [4, 5, 6, 7, 8])
+    assert np.array_equal(_near(mask, 0), mask)

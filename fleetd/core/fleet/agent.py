@@ -10,6 +10,7 @@ import numpy as np
 from fleetd.core.costmap.fleet_costmap import novel_returns
 from fleetd.core.geometry import Pose2D
 from fleetd.core.merging.maps import RobotMap
+from fleetd.core.metrics.trajectory import TrajectoryError
 from fleetd.core.navigation.collision_monitor import (
     CollisionMonitorSettings,
     limit_twist,
@@ -118,6 +119,7 @@ class RobotAgent:
     _costmap_snapshot: Costmap | None = None
     solo: SoloExploration | None = None
     _scan_points_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    trajectory_error: TrajectoryError = field(default_factory=TrajectoryError)
 
     def __post_init__(self) -> None:
         if self.known_start and self.frame_in_shared is None:
@@ -184,6 +186,7 @@ class RobotAgent:
         self._last_true_pose = true_pose
         if not fresh or scan is None:
             return False
+        self.trajectory_error.record(self.start_in_world.compose(self.map_pose), true_pose)
         self._integrate(scan, others_xy)
         return True
 
@@ -197,6 +200,7 @@ class RobotAgent:
         self.mapper.integrate_scan(
             self.map_pose, ranges, scan.angles, scan.range_min, scan.range_max
         )
+        self.pose_source.mapped(self.map_pose, ranges, scan)
         self.scans_integrated += 1
         self.costmap.update_from_scan(
             pose,

@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
     from fleetd.core.merging.maps import MapMerger, MergedMap
     from fleetd.core.metrics.coverage import CoverageReference
+    from fleetd.core.metrics.map_agreement import MapAgreementReference
     from fleetd.core.sim.backend import RobotBackend
 
 logger = logging.getLogger(__name__)
@@ -124,6 +125,8 @@ class FleetMission:
         Rates and stop conditions.
     reference : CoverageReference, optional
         Ground truth for the coverage metric (simulation only).
+    map_reference : MapAgreementReference, optional
+        Ground truth for the map-agreement metric (simulation only).
     blacklist : GoalBlacklist, optional
         Failed-goal memory (shared frame).
     shared_frame_in_world : Pose2D, optional
@@ -145,6 +148,7 @@ class FleetMission:
         static_costmap: StaticCostmap,
         settings: MissionSettings | None = None,
         reference: CoverageReference | None = None,
+        map_reference: MapAgreementReference | None = None,
         blacklist: GoalBlacklist | None = None,
         shared_frame_in_world: Pose2D | None = None,
     ) -> None:
@@ -156,6 +160,7 @@ class FleetMission:
         self.static_costmap = static_costmap
         self.settings = settings or MissionSettings()
         self.reference = reference
+        self.map_reference = map_reference
         self.blacklist = blacklist or GoalBlacklist()
         self.shared_frame_in_world = shared_frame_in_world
         self.phase = MissionPhase.EXPLORING if self.settings.explore else MissionPhase.SERVING

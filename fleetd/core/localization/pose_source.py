@@ -2,15 +2,21 @@
 
 A pose source returns the robot's pose in its own map frame, whose origin is the robot's start
 pose (REP-105: map and odom coincide at start). ``ground_truth`` reads the simulator (for
-mapping without drift); ``odometry`` integrates the wheels.
+mapping without drift); ``odometry`` integrates the wheels; ``plicp`` corrects odometry by
+matching each scan to the robot's map (:mod:`fleetd.core.localization.scan_matching`).
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Protocol
 
+import numpy as np
+
+from fleetd.core.localization.scan_matching import PlicpPoseSource
+
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
+    from fleetd.core.mapping.logodds_map import LogOddsMap
     from fleetd.core.sim.backend import RobotBackend
     from fleetd.core.sim.messages import LaserScan
 
@@ -22,6 +28,11 @@ class PoseSource(Protocol):
 
     def estimate(self, backend: RobotBackend, robot: str, scan: LaserScan | None) -> Pose2D:
         """Return the current pose estimate; ``scan`` is the newest scan, if one arrived."""
+        ...
+
+    def mapped(self, pose: Pose2D, ranges: np.ndarray, scan: LaserScan) -> None:
+        """Learn from a scan as the map integrated it: at ``pose``, with ``ranges`` (the
+        other robots' returns dropped)."""
         ...
 
 
@@ -37,6 +48,9 @@ class GroundTruthPoseSource:
         """Ground truth pose in the map frame."""
         return self._world_to_map.compose(backend.true_pose(robot))
 
+    def mapped(self, pose: Pose2D, ranges: np.ndarray, scan: LaserScan) -> None:
+        """Nothing to learn: the simulator knows."""
+
 
 class OdometryPoseSource:
     """Wheel odometry alone: drifts as the wheels slip and integrate errors."""
@@ -47,13 +61,17 @@ class OdometryPoseSource:
         """Odometry pose (the odom frame is the map frame)."""
         return backend.odometry(robot).pose
 
+    def mapped(self, pose: Pose2D, ranges: np.ndarray, scan: LaserScan) -> None:
+        """Nothing to learn: the wheels do not look."""
 
-POSE_SOURCES = ("ground_truth", "odometry")
+
+POSE_SOURCES = ("ground_truth", "odometry", "plicp")
 """Names accepted by :func:`make_pose_source`."""
 
 
-def make_pose_source(name: str, start_in_world: Pose2D) -> PoseSource:
-    """Build the pose source called ``name``.
+def make_pose_source(name: str, start_in_world: Pose2D, mapper: LogOddsMap) -> PoseSource:
+    """Build the pose source called ``name`` for a robot starting at ``start_in_world`` that
+    maps into ``mapper``.
 
     Raises
     ------
@@ -64,4 +82,6 @@ def make_pose_source(name: str, start_in_world: Pose2D) -> PoseSource:
         return GroundTruthPoseSource(start_in_world)
     if name == "odometry":
         return OdometryPoseSource()
+    if name == "plicp":
+        return PlicpPoseSource(mapper)
     raise ValueError(f"unknown pose source {name!r}; known: {', '.join(POSE_SOURCES)}")

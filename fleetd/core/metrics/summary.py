@@ -10,6 +10,7 @@ import numpy as np
 
 from fleetd.core.fleet.mission import MissionPhase
 from fleetd.core.geometry import wrap_angle
+from fleetd.core.localization.scan_matching import PlicpPoseSource
 
 if TYPE_CHECKING:
     from fleetd.core.fleet.mission import FleetMission
@@ -40,6 +41,17 @@ class ExplorationSummary:
     merge_rotation_error_deg, merge_translation_error_m : list of float or None
         When the merger estimated the map frames: per robot, the error of its estimated frame
         against the true relative start pose (None while not merged); empty otherwise.
+    pose_source : str
+        Where the mapping poses came from (``ground_truth``, ``odometry``, ``plicp``).
+    ate_m, ate_deg : list of float
+        With estimated poses, each robot's absolute trajectory error (RMSE over its scans)
+        in position (m) and heading (deg) against ground truth; empty with ground truth.
+    map_agreement : float or None
+        Fraction of the merged map's known cells classified correctly (free / occupied)
+        against the ground truth (None without a ground truth or a map).
+    scan_matching : dict
+        With ``plicp``: scans, accepted, searched, fallbacks, bootstrap, median match time
+        (ms) and iterations, summed over the robots; empty otherwise.
     complete : bool
         True when exploration ended because no reachable frontier was left (or the coverage
         target was met), False when it ran out of time.
@@ -58,6 +70,11 @@ class ExplorationSummary:
     overlap_rate: float
     merge_rotation_error_deg: list[float | None]
     merge_translation_error_m: list[float | None]
+    pose_source: str
+    ate_m: list[float]
+    ate_deg: list[float]
+    map_agreement: float | None
+    scan_matching: dict[str, float]
     complete: bool
     phase: str
     robots: int
@@ -80,6 +97,8 @@ def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
             for agent in mission.agents
         ]
     rotation_errors, translation_errors = merge_errors(mission)
+    pose_source = mission.agents[0].pose_source.name if mission.agents else "ground_truth"
+    estimated = pose_source != "ground_truth"
     return ExplorationSummary(
         coverage=round(mission.coverage.latest, 6),
         t90_s=mission.coverage.time_to(0.90),
@@ -94,6 +113,13 @@ def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
         overlap_rate=round(sum(robot_coverage) - 1.0, 6) if robot_coverage else 0.0,
         merge_rotation_error_deg=rotation_errors,
         merge_translation_error_m=translation_errors,
+        pose_source=pose_source,
+        ate_m=[round(a.trajectory_error.rmse_m, 4) for a in mission.agents] if estimated else [],
+        ate_deg=[round(a.trajectory_error.rmse_deg, 3) for a in mission.agents]
+        if estimated
+        else [],
+        map_agreement=map_agreement(mission),
+        scan_matching=scan_matching_totals(mission),
         complete=mission.phase is MissionPhase.COMPLETE,
         phase=mission.phase.value,
         robots=len(mission.agents),
@@ -125,3 +151,35 @@ def merge_errors(mission: FleetMission) -> tuple[list[float | None], list[float 
         rotations.append(round(abs(math.degrees(wrap_angle(estimate.theta - truth.theta))), 4))
         translations.append(round(estimate.distance_to(truth), 4))
     return rotations, translations
+
+
+def map_agreement(mission: FleetMission) -> float | None:
+    """Agreement of the merged map with the ground truth, or None when either is missing."""
+    if mission.map_reference is None or mission.merged is None:
+        return None
+    value = mission.map_reference.agreement(
+        mission.merged.occupancy(), mission.merged.spec, mission.shared_frame_in_world
+    )
+    return None if math.isnan(value) else round(value, 5)
+
+
+def scan_matching_totals(mission: FleetMission) -> dict[str, float]:
+    """The ``plicp`` pose sources' counters, summed over the robots (empty for others)."""
+    stats = [
+        source.stats
+        for agent in mission.agents
+        if isinstance(source := agent.pose_source, PlicpPoseSource)
+    ]
+    if not stats:
+        return {}
+    match_s = [value for item in stats for value in item.match_s]
+    iterations = [value for item in stats for value in item.iterations]
+    return {
+        "scans": sum(item.scans for item in stats),
+        "accepted": sum(item.accepted for item in stats),
+        "searched": sum(item.searched for item in stats),
+        "fallbacks": sum(item.fallbacks for item in stats),
+        "bootstrap": sum(item.bootstrap for item in stats),
+        "median_match_ms": round(1000.0 * float(np.median(match_s)), 3) if match_s else 0.0,
+        "median_iterations": float(np.median(iterations)) if iterations else 0.0,
+    }

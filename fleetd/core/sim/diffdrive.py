@@ -38,27 +38,30 @@ class DiffDriveGeometry:
         return (linear - half) / self.wheel_radius_m, (linear + half) / self.wheel_radius_m
 
 
-def integrate_wheel_odometry(
-    pose: Pose2D, delta_left_rad: float, delta_right_rad: float, geometry: DiffDriveGeometry
-) -> Pose2D:
-    """Advance an odometry pose by the wheel rotations of one step (midpoint integration).
+def wheel_increment_to_body(
+    delta_left_rad: float, delta_right_rad: float, geometry: DiffDriveGeometry
+) -> tuple[float, float]:
+    """Return (distance m, rotation rad) of the body for one step's wheel rotations."""
+    left_m = delta_left_rad * geometry.wheel_radius_m
+    right_m = delta_right_rad * geometry.wheel_radius_m
+    return 0.5 * (left_m + right_m), (right_m - left_m) / geometry.wheel_separation_m
+
+
+def integrate_body_increment(pose: Pose2D, distance_m: float, rotation_rad: float) -> Pose2D:
+    """Advance an odometry pose by one step's body motion (midpoint integration).
 
     Parameters
     ----------
     pose : Pose2D
         Pose before the step, in the odom frame.
-    delta_left_rad, delta_right_rad : float
-        Wheel rotation during the step, rad.
-    geometry : DiffDriveGeometry
-        Wheel radius and separation.
+    distance_m : float
+        Distance driven along the heading during the step, m.
+    rotation_rad : float
+        Heading change during the step, rad.
     """
-    left_m = delta_left_rad * geometry.wheel_radius_m
-    right_m = delta_right_rad * geometry.wheel_radius_m
-    distance = 0.5 * (left_m + right_m)
-    dtheta = (right_m - left_m) / geometry.wheel_separation_m
-    heading = pose.theta + 0.5 * dtheta
+    heading = pose.theta + 0.5 * rotation_rad
     return Pose2D(
-        pose.x + distance * math.cos(heading),
-        pose.y + distance * math.sin(heading),
-        wrap_angle(pose.theta + dtheta),
+        pose.x + distance_m * math.cos(heading),
+        pose.y + distance_m * math.sin(heading),
+        wrap_angle(pose.theta + rotation_rad),
     )

@@ -17,9 +17,14 @@ import numpy as np
 import pybullet
 
 from fleetd.core.geometry import Pose2D
-from fleetd.core.sim.diffdrive import DiffDriveGeometry, integrate_wheel_odometry
+from fleetd.core.sim.diffdrive import (
+    DiffDriveGeometry,
+    integrate_body_increment,
+    wheel_increment_to_body,
+)
 from fleetd.core.sim.lidar import LidarSpec, ranges_from_fractions, ray_segments
 from fleetd.core.sim.messages import LaserScan, Odometry
+from fleetd.core.sim.odometry_noise import OdometryNoise, OdometryNoiseModel
 from fleetd.core.sim.patrol import Patrol
 from fleetd.core.sim.wall_mesh import box_mesh
 from fleetd.core.world.boxes import wall_boxes
@@ -55,13 +60,16 @@ class SimSettings:
         The LiDAR every robot carries.
     drive : DiffDriveGeometry
         Wheel geometry and speed limits of every robot.
+    odometry_noise : OdometryNoise
+        Errors of the wheel odometry (none by default).
     seed : int
-        Seed of every random choice the simulation makes (sensor noise).
+        Seed of every random choice the simulation makes (sensor and odometry noise).
     """
 
     physics_hz: float = 60.0
     lidar: LidarSpec = field(default_factory=LidarSpec)
     drive: DiffDriveGeometry = field(default_factory=DiffDriveGeometry)
+    odometry_noise: OdometryNoise = field(default_factory=OdometryNoise)
     seed: int = 0
 
 
@@ -100,6 +108,9 @@ class PyBulletSim:
     def __init__(self, world: OccupancyMap, settings: SimSettings | None = None) -> None:
         self.settings = settings or SimSettings()
         self._rng = np.random.default_rng(self.settings.seed)
+        # a stream of its own, so that odometry noise leaves the LiDAR noise unchanged
+        self._odometry_rng = np.random.default_rng([self.settings.seed, 1])
+        self._odometry_noise: OdometryNoiseModel | None = None
         self._client = pybullet.connect(pybullet.DIRECT)
         self._dt = 1.0 / self.settings.physics_hz
         self._lidar_period_steps = max(
@@ -299,19 +310,33 @@ class PyBulletSim:
 
     def _update_odometry(self) -> None:
         drive = self.settings.drive
-        for robot in self._robots.values():
+        robots = list(self._robots.values())
+        distances = np.zeros(len(robots))
+        rotations = np.zeros(len(robots))
+        for index, robot in enumerate(robots):
             states = pybullet.getJointStates(
                 robot.body, list(_WHEEL_JOINTS), physicsClientId=self._client
             )
             left, right = states[0][0], states[1][0]
-            robot.odom_pose = integrate_wheel_odometry(
-                robot.odom_pose, left - robot.wheel_angles[0], right - robot.wheel_angles[1], drive
+            distances[index], rotations[index] = wheel_increment_to_body(
+                left - robot.wheel_angles[0], right - robot.wheel_angles[1], drive
             )
             robot.wheel_angles = (left, right)
             left_speed, right_speed = states[0][1], states[1][1]
             robot.odom_twist = (
                 0.5 * drive.wheel_radius_m * (left_speed + right_speed),
                 drive.wheel_radius_m * (right_speed - left_speed) / drive.wheel_separation_m,
+            )
+        noise = self.settings.odometry_noise
+        if noise.enabled:
+            if self._odometry_noise is None or self._odometry_noise.count != len(robots):
+                self._odometry_noise = OdometryNoiseModel(
+                    noise, len(robots), drive.wheel_separation_m, self._odometry_rng
+                )
+            distances, rotations = self._odometry_noise.corrupt(distances, rotations, self._dt)
+        for robot, distance, rotation in zip(robots, distances, rotations, strict=True):
+            robot.odom_pose = integrate_body_increment(
+                robot.odom_pose, float(distance), float(rotation)
             )
 
     def _count_contacts(self) -> None:
