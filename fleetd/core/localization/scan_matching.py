@@ -13,6 +13,7 @@ and the fallback is counted.
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -28,6 +29,10 @@ if TYPE_CHECKING:
     from fleetd.core.mapping.logodds_map import LogOddsMap
     from fleetd.core.sim.backend import RobotBackend
     from fleetd.core.sim.messages import LaserScan
+
+
+RECENT_MATCHES = 5000
+"""Timings and iteration counts kept per robot (a long-running daemon must not grow)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,10 +89,10 @@ class ScanMatchStats:
         Scans for which the correlative search ran.
     fallbacks : int
         Scans whose match failed: odometry was used.
-    iterations : list of int
-        PLICP iterations of every match.
-    match_s : list of float
-        Wall time of every match (PLICP, and the search when it ran), s.
+    iterations : deque of int
+        PLICP iterations of the latest matches (at most ``RECENT_MATCHES``).
+    match_s : deque of float
+        Wall time of the latest matches (PLICP, and the search when it ran), s.
     """
 
     scans: int = 0
@@ -95,8 +100,8 @@ class ScanMatchStats:
     accepted: int = 0
     searched: int = 0
     fallbacks: int = 0
-    iterations: list[int] = field(default_factory=list)
-    match_s: list[float] = field(default_factory=list)
+    iterations: deque[int] = field(default_factory=lambda: deque(maxlen=RECENT_MATCHES))
+    match_s: deque[float] = field(default_factory=lambda: deque(maxlen=RECENT_MATCHES))
 
 
 class PlicpPoseSource:
@@ -105,8 +110,9 @@ class PlicpPoseSource:
     Parameters
     ----------
     mapper : LogOddsMap
-        The robot's own map (the reference); the caller integrates each scan after
-        :meth:`estimate` returned its pose.
+        The robot's own grid map, for the correlative search; the caller integrates each
+        scan into it (and hands it to :meth:`mapped`) after :meth:`estimate` returned its
+        pose.
     settings : ScanMatchSettings, optional
         Matching parameters.
     """
@@ -155,14 +161,13 @@ class PlicpPoseSource:
             result = plicp(points, reference, guess, settings.icp)
             stats.iterations.append(result.iterations)
         stats.match_s.append(time.perf_counter() - started)
-        pose = result.pose if self._believable(result, predicted, gate) else predicted
-        if pose is predicted:
+        if not self._believable(result, predicted, gate):
             stats.fallbacks += 1
             self._fallback_streak += 1
-        else:
-            stats.accepted += 1
-            self._fallback_streak = 0
-        return pose
+            return predicted
+        stats.accepted += 1
+        self._fallback_streak = 0
+        return result.pose
 
     def mapped(self, pose: Pose2D, ranges: np.ndarray, scan: LaserScan) -> None:
         """Add the scan's returns (other robots' dropped) to the point map at ``pose``."""
