@@ -88,6 +88,9 @@ class RunSpec:
                 "allocation.allocator": self.allocator,
                 "run.max_sim_time_s": self.max_sim_time_s,
                 "exploration.until_coverage": self.until_coverage,
+                # the runs are the pool's jobs already (daemonic processes cannot have
+                # children); "inline" has the default's command latency: identical runs
+                "sim.execution": "inline",
             },
             source="bench_explore",
         )

@@ -5,12 +5,15 @@ Prints, per fleet size, the median real-time factor (sim seconds per wall second
 
 * ``physics+lidar``: PyBullet stepping and one batched LiDAR sweep per 0.2 s, robots driving;
 * ``pipeline``: the exploration mission (mapping, merging, costmaps, frontiers, planning,
-  control) on the default office world,
+  control) on the default office world, with the physics in its own process one control
+  period ahead (``sim.execution = "process"``, the default),
+* ``lockstep``: the same mission in one process without command latency (the baseline),
 
-and the ratio pipeline/physics measured in the same run (the cost of everything above the
-simulator). The first minute of an exploration is its cheapest (small maps, few frontiers):
-``--sim-seconds 600`` runs each exploration to its end (it stops when the map is complete) and
-gives the whole-run factor. Machines here are 2-core and noisy: read medians and ratios, not
+and the ratios pipeline/physics (the cost of everything above the simulator) and
+pipeline/lockstep (what the second process buys) measured in the same run. The first minute
+of an exploration is its cheapest (small maps, few frontiers): ``--sim-seconds 600`` runs
+each exploration to its end (it stops when the map is complete) and gives the whole-run
+factor. Machines here are 2-core and noisy: read medians and ratios, not
 single numbers.
 """
 
@@ -60,13 +63,20 @@ def main() -> None:
     args = parser.parse_args()
     plugins = PluginManager()
     plugins.load()
-    print(f"{'robots':>6} {'physics+lidar':>14} {'pipeline':>10} {'pipeline/physics':>17}")
+    print(
+        f"{'robots':>6} {'physics+lidar':>14} {'pipeline':>10} {'lockstep':>10} "
+        f"{'pipeline/physics':>17} {'pipeline/lockstep':>18}"
+    )
     for count in args.robots:
         config = FleetConfig().with_overrides({"robots.count": count})
-        physics = [physics_rtf(config, args.sim_seconds) for _ in range(args.repeats)]
-        pipeline = [pipeline_rtf(config, plugins, args.sim_seconds) for _ in range(args.repeats)]
-        p, q = statistics.median(physics), statistics.median(pipeline)
-        print(f"{count:>6} {p:>13.1f}x {q:>9.1f}x {q / p:>17.2f}")
+        lockstep_config = config.with_overrides({"sim.execution": "lockstep"})
+        physics, pipeline, lockstep = [], [], []
+        for _ in range(args.repeats):  # interleaved, so that machine noise hits all three
+            physics.append(physics_rtf(config, args.sim_seconds))
+            pipeline.append(pipeline_rtf(config, plugins, args.sim_seconds))
+            lockstep.append(pipeline_rtf(lockstep_config, plugins, args.sim_seconds))
+        p, q, r = (statistics.median(values) for values in (physics, pipeline, lockstep))
+        print(f"{count:>6} {p:>13.1f}x {q:>9.1f}x {r:>9.1f}x {q / p:>17.2f} {q / r:>18.2f}")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
 from fleetd.core.sim.odometry_noise import OdometryNoise
 from fleetd.core.sim.patrol import patrol_routes
+from fleetd.core.sim.pipelined_sim import DelayedCommands, PipelinedSim
 from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
 from fleetd.core.world.catalog import resolve_world
 from fleetd.core.world.reachability import reachable_free_mask
@@ -43,6 +44,9 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
+FleetSim = PipelinedSim | DelayedCommands | PyBulletSim
+"""The simulations ``sim.execution`` chooses between (same methods, same readings)."""
+
 _START_SEED_STREAM = 1
 # Frontier goals are approximate: one that turns out to touch an obstacle moves this far.
 _EXPLORATION_GOAL_RELAX_M = 0.4
@@ -54,7 +58,7 @@ class ExplorationSetup:
 
     config: FleetConfig
     world: OccupancyMap
-    sim: PyBulletSim
+    sim: FleetSim
     agents: list[RobotAgent]
     mission: FleetMission
     starts: list[Pose2D]
@@ -105,6 +109,9 @@ def sim_settings(config: FleetConfig) -> SimSettings:
             max_linear_mps=robots.max_linear_speed, max_angular_radps=robots.max_angular_speed
         ),
         odometry_noise=OdometryNoise(**asdict(config.odometry)),
+        # auto: one LiDAR group per control period of a LiDAR period, so each control period
+        # senses a share of the fleet (and scans still land on control-period boundaries)
+        lidar_phases=sim.lidar_phases or max(1, round(sim.control_hz / sim.lidar_hz)),
         seed=sim.seed,
     )
 
@@ -258,6 +265,16 @@ def build_collision_monitor(config: FleetConfig) -> CollisionMonitorSettings | N
     )
 
 
+def build_sim(config: FleetConfig, world: OccupancyMap) -> FleetSim:
+    """The simulation ``sim.execution`` asks for (see :mod:`fleetd.core.sim.pipelined_sim`)."""
+    settings = sim_settings(config)
+    execution = config.sim.execution
+    if execution == "process":
+        return PipelinedSim(world, settings)
+    sim = PyBulletSim(world, settings)
+    return DelayedCommands(sim) if execution == "inline" else sim
+
+
 def build_exploration(
     config: FleetConfig,
     plugins: PluginManager,
@@ -274,7 +291,7 @@ def build_exploration(
     starts = start_poses(config, world)
     # Compile (or load from cache) the grid-search kernels now, not inside the first plan.
     logger.debug("grid-search kernels ready in %.2f s", warm_up())
-    sim = PyBulletSim(world, sim_settings(config))
+    sim = build_sim(config, world)
     merger_name = config.merging.merger
     merger = plugins.mergers.create(merger_name, config.plugin_options(merger_name))
     # a merger that estimates the frames gets no start poses; the first robot anchors the frame

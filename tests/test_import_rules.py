@@ -41,9 +41,19 @@ def test_core_imports_nothing_of_the_daemon_plugins_or_ui():
     assert not any(m.startswith("fleetd.") and not m.startswith("fleetd.core") for m in loaded)
 
 
+SIM_BACKENDS = ("fleetd.core.sim.pybullet_sim", "fleetd.core.sim.pipelined_sim")
+"""The PyBullet simulation and the process that runs it: the only core modules that load it."""
+
+
 def test_only_the_sim_module_imports_pybullet():
-    others = [m for m in _core_modules() if m != "fleetd.core.sim.pybullet_sim"]
+    others = [m for m in _core_modules() if m not in SIM_BACKENDS]
     assert "pybullet" not in _imported_by(others)
+    direct = [
+        path.relative_to(ROOT).as_posix()
+        for path in sorted((ROOT / "fleetd").rglob("*.py"))
+        if "pybullet" in _imports_of(path)
+    ]
+    assert direct == ["fleetd/core/sim/pybullet_sim.py"]
 
 
 def _imports_of(path: Path) -> set[str]:

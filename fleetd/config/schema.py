@@ -43,6 +43,14 @@ class SimConfig:
     control_hz: float = setting(10.0, "velocity command rate, Hz", min=0.1, max=2000.0)
     lidar_hz: float = setting(5.0, "lidar scan rate, Hz", min=0.1, max=2000.0)
     lidar_beams: int = setting(360, "beams per lidar scan", min=4, max=8192)
+    lidar_phases: int = setting(
+        0,
+        "the robots' lidars sweep in this many staggered groups (robot i in group i mod N), "
+        "spreading sensing over the control periods; 0 = one group per control period of a "
+        "lidar period (control_hz / lidar_hz)",
+        min=0,
+        max=64,
+    )
     lidar_range_min: float = setting(0.12, "shortest valid lidar range, m", min=0.0, max=100.0)
     lidar_range_max: float = setting(3.5, "longest lidar range, m", min=0.01, max=100.0)
     lidar_noise_std: float = setting(
@@ -51,6 +59,14 @@ class SimConfig:
     seed: int = setting(0, "seed of the simulation's noise generators", min=0)
     realtime: bool = setting(
         False, "pace the simulation to wall-clock time (false = as fast as possible)"
+    )
+    execution: str = setting(
+        "process",
+        "process: physics in its own process, one control period ahead of the fleet (two "
+        "cores; commands reach the wheels one control period after they are computed); "
+        "inline: the same latency in one process (identical runs, for debugging); "
+        "lockstep: one process, no command latency",
+        choices=("process", "inline", "lockstep"),
     )
 
 

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
-from numba.typed import List as NumbaList
 
 from fleetd.core.grid import GridSpec
 from fleetd.core.parallel import parallel_map, workers
@@ -243,14 +242,13 @@ def fuse_warped(
         if plans
         else np.zeros((0, _PARAMETERS), dtype=np.int64)
     )
-    source_log_odds, source_observed = NumbaList(), NumbaList()
-    for pair in sources:
-        flat_log_odds, flat_observed = _flat_sources(*pair)
-        source_log_odds.append(flat_log_odds)
-        source_observed.append(flat_observed)
-    if not plans:  # a typed list needs one item to know its type
-        source_log_odds.append(np.zeros(0, dtype=np.float32))
-        source_observed.append(np.zeros(0, dtype=np.uint8))
+    # tuples, not numba typed lists: a typed list compiles its methods anew in every process
+    # (half a second at the first merge); a tuple signature is compiled once and cached
+    flat = [_flat_sources(*pair) for pair in sources] or [
+        (np.zeros(0, dtype=np.float32), np.zeros(0, dtype=np.uint8))
+    ]
+    source_log_odds = tuple(pair[0] for pair in flat)
+    source_observed = tuple(pair[1] for pair in flat)
     height, width = shape
     tile_rows = -(-height // _TILE)
     bands = min(workers(), tile_rows)

@@ -62,6 +62,10 @@ class SimSettings:
         Wheel geometry and speed limits of every robot.
     odometry_noise : OdometryNoise
         Errors of the wheel odometry (none by default).
+    lidar_phases : int
+        The robots' LiDARs sweep in this many staggered groups spread evenly over a LiDAR
+        period (robot ``i`` in group ``i % lidar_phases``), as unsynchronised sensors do; the
+        ray casting is spread over the physics steps too.
     seed : int
         Seed of every random choice the simulation makes (sensor and odometry noise).
     """
@@ -70,6 +74,7 @@ class SimSettings:
     lidar: LidarSpec = field(default_factory=LidarSpec)
     drive: DiffDriveGeometry = field(default_factory=DiffDriveGeometry)
     odometry_noise: OdometryNoise = field(default_factory=OdometryNoise)
+    lidar_phases: int = 1
     seed: int = 0
 
 
@@ -83,6 +88,8 @@ class _Robot:
     odom_twist: tuple[float, float] = (0.0, 0.0)
     scan: LaserScan | None = None
     stuck: bool = False
+    lidar_phase: int = 0
+    """Physics step within the LiDAR period at which this robot's LiDAR sweeps."""
 
 
 @dataclass(slots=True)
@@ -116,6 +123,9 @@ class PyBulletSim:
         self._lidar_period_steps = max(
             1, round(self.settings.physics_hz / self.settings.lidar.rate_hz)
         )
+        phases = max(1, min(self.settings.lidar_phases, self._lidar_period_steps))
+        self._lidar_phase_steps = self._lidar_period_steps // phases
+        self._lidar_phases = phases
         self._step_count = 0
         self._robots: dict[str, _Robot] = {}
         self._robot_bodies: set[int] = set()
@@ -176,7 +186,10 @@ class PyBulletSim:
         )
         for joint in _WHEEL_JOINTS:
             pybullet.changeDynamics(body, joint, lateralFriction=1.2, physicsClientId=self._client)
-        self._robots[name] = _Robot(body=body, start=pose)
+        group = len(self._robots) % self._lidar_phases
+        self._robots[name] = _Robot(
+            body=body, start=pose, lidar_phase=group * self._lidar_phase_steps
+        )
         self._robot_bodies.add(body)
         self._apply_command(self._robots[name])
 
@@ -255,8 +268,9 @@ class PyBulletSim:
             self._step_count += 1
             self._update_odometry()
             self._count_contacts()
-            if self._step_count % self._lidar_period_steps == 0:
-                self._sweep_lidar()
+            phase = self._step_count % self._lidar_period_steps
+            if phase % self._lidar_phase_steps == 0:
+                self._sweep_lidar(phase)
 
     def latest_scan(self, name: str) -> LaserScan | None:
         """The newest scan of one robot, or None before its first sweep."""
@@ -400,10 +414,10 @@ class PyBulletSim:
                 physicsClientId=self._client,
             )
 
-    def _sweep_lidar(self) -> None:
-        if not self._robots:
+    def _sweep_lidar(self, phase: int) -> None:
+        names = [name for name, robot in self._robots.items() if robot.lidar_phase == phase]
+        if not names:
             return
-        names = list(self._robots)
         poses = [self.true_pose(name) for name in names]
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)

@@ -107,6 +107,9 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
             "world.size_m": 25.0,
             "world.seed": 3,
             "sim.seed": 3,
+            # the trajectories of when it was found: no command latency, synchronous lidars
+            "sim.execution": "lockstep",
+            "sim.lidar_phases": 1,
             "robots.count": 2,
             "robots.start_mode": "close",
             "run.max_sim_time_s": 60.0,

@@ -1,0 +1,143 @@
+"""The simulation in its own process: same run as in one process, clear failures, clean close."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fleetd.assembly import build_exploration
+from fleetd.config import FleetConfig
+from fleetd.core.geometry import Pose2D
+from fleetd.core.sim.lidar import LidarSpec
+from fleetd.core.sim.pipelined_sim import DelayedCommands, PipelinedSim, SimProcessError
+from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
+from fleetd.plugins.manager import PluginManager
+from tests.core.sim.test_sim_pybullet import box_room
+
+SETTINGS = SimSettings(lidar=LidarSpec(noise_std_m=0.01), seed=4)
+
+
+def drive(sim, periods: int = 30) -> list[tuple]:
+    """Spin-and-go commands computed from what the robots read; what they read, per period."""
+    readings = []
+    for _ in range(periods):
+        for name in sim.robot_names():
+            odom = sim.odometry(name)
+            sim.command_velocity(name, 0.2, 1.0 if odom.pose.y < 0.2 else -0.5)
+        sim.step(0.1)
+        for name in sim.robot_names():
+            scan = sim.latest_scan(name)
+            readings.append(
+                (
+                    sim.time_s,
+                    sim.true_pose(name),
+                    sim.odometry(name).pose,
+                    None if scan is None else (scan.stamp_s, scan.ranges.tobytes()),
+                )
+            )
+    return readings
+
+
+def test_the_process_runs_exactly_the_in_process_simulation_with_the_same_latency():
+    with PipelinedSim(box_room(), SETTINGS) as piped:
+        piped.add_robot("bot0", Pose2D(-1.0, -1.0, 0.0))
+        piped.add_robot("bot1", Pose2D(1.0, 1.0, 3.0))
+        remote = drive(piped)
+    inline = DelayedCommands(PyBulletSim(box_room(), SETTINGS))
+    try:
+        inline.add_robot("bot0", Pose2D(-1.0, -1.0, 0.0))
+        inline.add_robot("bot1", Pose2D(1.0, 1.0, 3.0))
+        local = drive(inline)
+    finally:
+        inline.close()
+    assert remote == local
+    moved = remote[-1][1].distance_to(Pose2D(1.0, 1.0, 3.0))
+    assert moved > 0.3
+
+
+def test_commands_reach_the_wheels_one_control_period_late():
+    with PipelinedSim(box_room(), SETTINGS) as sim:
+        sim.add_robot("bot0", Pose2D(0.0, 0.0, 0.0))
+        sim.command_velocity("bot0", 0.2, 0.0)
+        sim.step(0.1)  # this period still runs with the robot at rest
+        assert sim.odometry("bot0").linear == pytest.approx(0.0, abs=0.01)
+        sim.step(0.1)
+        assert sim.odometry("bot0").linear == pytest.approx(0.2, abs=0.02)
+
+
+def test_bad_use_is_refused_with_the_reason():
+    with PipelinedSim(box_room(), SETTINGS) as sim:
+        sim.add_robot("bot0", Pose2D(0.0, 0.0, 0.0))
+        with pytest.raises(ValueError, match="already exists"):
+            sim.add_robot("bot0", Pose2D(1.0, 0.0, 0.0))
+        with pytest.raises(KeyError, match="no robot named 'bot9'"):
+            sim.command_velocity("bot9", 0.1, 0.0)
+        with pytest.raises(ValueError, match="must be finite"):
+            sim.command_velocity("bot0", float("nan"), 0.0)
+        # a failure inside the child comes back with its traceback; the child keeps serving
+        with pytest.raises(SimProcessError, match="Error"):
+            sim.add_obstacle(np.zeros((1, 2)))
+        sim.step(0.1)
+        with pytest.raises(RuntimeError, match="before the first step"):
+            sim.add_robot("bot1", Pose2D(1.0, 0.0, 0.0))
+        sim.step(0.1)
+        assert sim.time_s == pytest.approx(0.2)
+
+
+def test_a_dead_simulation_process_is_reported_not_waited_for():
+    sim = PipelinedSim(box_room(), SETTINGS)
+    try:
+        sim.add_robot("bot0", Pose2D(0.0, 0.0, 0.0))
+        sim.step(0.1)
+        sim._process.kill()
+        with pytest.raises(SimProcessError, match="exited unexpectedly"):
+            for _ in range(3):
+                sim.step(0.1)
+    finally:
+        sim.close()
+    sim.close()  # twice is fine
+    assert not sim._process.is_alive()
+
+
+def test_staggered_lidars_sweep_in_turns():
+    settings = SimSettings(lidar=LidarSpec(rate_hz=5.0), lidar_phases=2)
+    with PyBulletSim(box_room(), settings) as sim:
+        for index in range(4):
+            sim.add_robot(f"bot{index}", Pose2D(-1.5 + index, 0.0, 0.0))
+        sim.step(0.1)
+        stamps = [
+            None if (s := sim.latest_scan(f"bot{i}")) is None else s.stamp_s for i in range(4)
+        ]
+        assert stamps == [None, pytest.approx(0.1), None, pytest.approx(0.1)]
+        sim.step(0.1)
+        stamps = [sim.latest_scan(f"bot{i}").stamp_s for i in range(4)]
+        assert stamps == pytest.approx([0.2, 0.1, 0.2, 0.1])
+
+
+def test_an_exploration_gives_the_same_result_in_a_process_and_inline():
+    plugins = PluginManager()
+    plugins.load()
+    results = []
+    for execution in ("process", "inline"):
+        config = FleetConfig().with_overrides(
+            {
+                "world.size_m": 8.0,
+                "robots.count": 2,
+                "run.max_sim_time_s": 40.0,
+                "sim.execution": execution,
+            }
+        )
+        setup = build_exploration(config, plugins)
+        try:
+            setup.mission.run()
+            results.append(
+                (
+                    [setup.sim.true_pose(name) for name in ("bot0", "bot1")],
+                    setup.mission.coverage.to_csv(),
+                    setup.mission.stats.goals_assigned,
+                )
+            )
+        finally:
+            setup.close()
+    assert results[0] == results[1]
+    assert results[0][2] >= 2
