@@ -36,11 +36,13 @@ from fleetd.core.sim.pybullet_sim import PyBulletSim, SimSettings
 from fleetd.core.world.catalog import resolve_world
 from fleetd.core.world.reachability import reachable_free_mask
 from fleetd.core.world.starts import choose_start_poses
+from fleetd.services.task_service import ScheduledFault, ServiceSettings, TaskService
 
 if TYPE_CHECKING:
     from fleetd.config import FleetConfig
     from fleetd.core.world.occupancy_map import OccupancyMap
     from fleetd.plugins.manager import PluginManager
+    from fleetd.store.queue import TaskStore
 
 logger = logging.getLogger(__name__)
 
@@ -360,3 +362,35 @@ def build_exploration(
         len(agents),
     )
     return ExplorationSetup(config, world, sim, agents, mission, starts)
+
+
+def build_task_service(
+    config: FleetConfig,
+    plugins: PluginManager,
+    setup: ExplorationSetup,
+    store: TaskStore,
+    *,
+    scheduled: list[ScheduledFault] | None = None,
+    allocate_while_exploring: bool = True,
+) -> TaskService:
+    """The task service over a built fleet and an open queue (``[tasks]``, the planners)."""
+    tasks = config.tasks
+    return TaskService(
+        setup.mission,
+        store,
+        plugins.create_allocator(config),
+        setup.world.spec,
+        ServiceSettings(
+            max_attempts=tasks.max_attempts,
+            allocation_period_s=tasks.allocation_period_s,
+            unreachable_timeout_s=tasks.unreachable_timeout_s,
+            max_robot_failures=tasks.max_robot_failures,
+            allocate_while_exploring=allocate_while_exploring,
+        ),
+        scheduled or [],
+        setup.sim.stick,
+        {
+            name: plugins.planners.create(name, config.plugin_options(name))
+            for name in plugins.planners.names()
+        },
+    )

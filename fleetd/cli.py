@@ -33,6 +33,7 @@ _EXPLORE_FLAGS = {
     "max_sim_time": "run.max_sim_time_s",
     "out": "run.out_dir",
     "database": "tasks.database",
+    "socket": "run.socket",
 }
 
 
@@ -105,6 +106,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_common(serve)
 
+    run = commands.add_parser(
+        "run", help="run the fleet as a daemon serving tasks on its control socket"
+    )
+    run.add_argument(
+        "--headless",
+        action="store_true",
+        help="no terminal UI: log to stderr (the terminal UI is not built yet)",
+    )
+    run.add_argument("--world", help="built-in world (office, maze, warehouse, cave) or map YAML")
+    run.add_argument("--robots", type=int, help="number of robots (1..16)")
+    run.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    run.add_argument("--socket", help="control socket path (default: run.socket)")
+    run.add_argument(
+        "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
+    )
+    _add_common(run)
+
     plugins = commands.add_parser("plugins", help="list every plugin role and its plugins")
     _add_common(plugins)
     return parser
@@ -151,6 +169,12 @@ def _dispatch(args: argparse.Namespace) -> int:
 
             return run_plugins(config, plugins, as_json=args.json)
         plugins.validate_selection(config)
+        if args.command == "run":
+            if not args.headless:
+                raise UsageError("the terminal UI is not built yet: run with --headless")
+            from fleetd.commands.run import run_daemon
+
+            return run_daemon(config, plugins)
         if args.command == "serve":
             from fleetd.commands.serve import run_serve
 

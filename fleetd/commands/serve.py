@@ -12,10 +12,10 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from fleetd.assembly import build_exploration
+from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.core.tasks.task_file import read_task_file
-from fleetd.services.task_service import ScheduledFault, ServiceSettings, TaskService
+from fleetd.services.task_service import ScheduledFault
 from fleetd.store import open_store
 
 if TYPE_CHECKING:
@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from fleetd.core.tasks.model import Task
     from fleetd.core.tasks.task_file import TaskRow
     from fleetd.plugins.manager import PluginManager
+    from fleetd.services.task_service import TaskService
 
 logger = logging.getLogger(__name__)
 
@@ -121,24 +122,13 @@ async def _serve(
             latest = await store.latest_timestamp()
             if latest is not None and latest >= origin:
                 origin = latest + timedelta(seconds=1)
-            service = TaskService(
-                mission,
+            service = build_task_service(
+                config,
+                plugins,
+                setup,
                 store,
-                plugins.create_allocator(config),
-                setup.world.spec,
-                ServiceSettings(
-                    max_attempts=config.tasks.max_attempts,
-                    allocation_period_s=config.tasks.allocation_period_s,
-                    unreachable_timeout_s=config.tasks.unreachable_timeout_s,
-                    max_robot_failures=config.tasks.max_robot_failures,
-                    allocate_while_exploring=not explore_first,
-                ),
-                scheduled,
-                setup.sim.stick,
-                {
-                    name: plugins.planners.create(name, config.plugin_options(name))
-                    for name in plugins.planners.names()
-                },
+                scheduled=scheduled,
+                allocate_while_exploring=not explore_first,
             )
             recovery = await service.start()
             if recovery.requeued or recovery.resumed:

@@ -380,6 +380,11 @@ class RunConfig:
     state_dir: str = setting(
         "~/.local/state/fleetd", "directory for durable state (the task database, lock file)"
     )
+    socket: str = setting(
+        "",
+        "control socket of fleetd run; empty: $XDG_RUNTIME_DIR/fleetd/fleetd.sock, else "
+        "fleetd.sock in run.state_dir",
+    )
 
 
 @dataclass(frozen=True, slots=True)

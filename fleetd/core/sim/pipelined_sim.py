@@ -62,8 +62,13 @@ class SimProcessError(RuntimeError):
 # -- child ----------------------------------------------------------------------------------
 
 
-def _serve(connection: Connection, world: OccupancyMap, settings: SimSettings) -> None:
+def _serve(
+    connection: Connection, parent_end: Connection, world: OccupancyMap, settings: SimSettings
+) -> None:
     """The child's loop: build the simulation, answer requests until ``close``."""
+    # a forked child holds a copy of the parent's end too: without closing it, the pipe
+    # would never report end-of-file when the parent dies, and the child would live on
+    parent_end.close()
     # Ctrl-C reaches the whole process group: the parent decides when the child stops
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
@@ -179,7 +184,10 @@ class PipelinedSim:
         context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
         self._connection, child = context.Pipe()
         self._process = context.Process(
-            target=_serve, args=(child, world, self.settings), name="fleetd-sim", daemon=True
+            target=_serve,
+            args=(child, self._connection, world, self.settings),
+            name="fleetd-sim",
+            daemon=True,
         )
         self._process.start()
         child.close()

@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,6 +22,7 @@ from fleetd.plugins.manager import PluginManager
 from tests.core.sim.test_sim_pybullet import box_room
 
 SETTINGS = SimSettings(lidar=LidarSpec(noise_std_m=0.01), seed=4)
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def drive(sim, periods: int = 30) -> list[tuple]:
@@ -141,3 +149,28 @@ def test_an_exploration_gives_the_same_result_in_a_process_and_inline():
             setup.close()
     assert results[0] == results[1]
     assert results[0][2] >= 2
+
+
+def test_the_child_ends_when_its_parent_is_killed(tmp_path):
+    # a parent process builds a PipelinedSim, prints its child's pid and is SIGKILLed
+    script = (
+        "import sys; sys.path.insert(0, '.')\n"
+        "from tests.core.sim.test_sim_pybullet import box_room\n"
+        "from fleetd.core.sim.pipelined_sim import PipelinedSim\n"
+        "sim = PipelinedSim(box_room())\n"
+        "print(sim._process.pid, flush=True)\n"
+        "import time; time.sleep(60)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, cwd=ROOT)
+    child_pid = int(parent.stdout.readline())
+    parent.kill()
+    parent.communicate()
+    for _ in range(100):
+        try:
+            os.kill(child_pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child_pid, signal.SIGKILL)
+        pytest.fail("the simulation process outlived its parent")
