@@ -11,6 +11,7 @@ database closed, exit code 0.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import os
 import signal
@@ -31,6 +32,7 @@ from fleetd.api.protocol import (
 from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.server import ControlServer
+from fleetd.services.pacing import WallClockPacer
 from fleetd.store import open_store
 
 if TYPE_CHECKING:
@@ -118,10 +120,15 @@ class FleetDaemon:
                     logger.info(
                         "fleetd running: %d robot(s), socket %s", len(mission.agents), self.socket
                     )
+                    pacer = WallClockPacer(mission.backend.time_s)
                     while not self._stop.is_set() and not mission.done:
                         async with self._fleet_lock:
                             await self._service.advance(_SLICE_S)
                         self._publish()
+                        if self.config.sim.realtime:
+                            with contextlib.suppress(TimeoutError):
+                                delay = pacer.delay_s(mission.backend.time_s)
+                                await asyncio.wait_for(self._stop.wait(), delay)
                     mission.stop()
         finally:
             setup.close()

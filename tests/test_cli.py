@@ -45,6 +45,7 @@ def test_plugins_lists_every_role_and_marks_the_selection():
         (["--world", "atlantis"], "unknown world 'atlantis'"),
         (["--world", "missing.yaml"], "missing.yaml"),
         (["--robots", "40"], "robots.count"),
+        (["--set", "world.size_m=6"], "world.size_m for a office world must be >= 8.0 m"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line(args, expected):

@@ -14,6 +14,7 @@ from fleetd.assembly import build_exploration
 from fleetd.core.metrics.summary import ExplorationSummary, summarize
 from fleetd.core.world.mapio import save_map
 from fleetd.core.world.occupancy_map import OccupancyMap
+from fleetd.services.pacing import WallClockPacer
 
 if TYPE_CHECKING:
     from fleetd.config import FleetConfig
@@ -116,10 +117,13 @@ def run_explore(config: FleetConfig, plugins: PluginManager, *, as_json: bool) -
     mission = setup.mission
     progress = ProgressLine(sys.stderr, enabled=not as_json)
     started = time.perf_counter()
+    pacer = WallClockPacer(mission.backend.time_s) if config.sim.realtime else None
     try:
         while not mission.done:
             mission.step()
             progress.update(mission, started)
+            if pacer is not None:
+                time.sleep(pacer.delay_s(mission.backend.time_s))
     except KeyboardInterrupt:
         logger.warning("interrupted at sim time %.1f s", mission.backend.time_s)
     finally:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.core.tasks.task_file import read_task_file
+from fleetd.services.pacing import WallClockPacer
 from fleetd.services.task_service import ScheduledFault
 from fleetd.store import open_store
 
@@ -149,8 +150,11 @@ async def _serve(
                     submitted.append((row, None, error.message, error.code))
                 else:
                     submitted.append((row, task, "", 0))
+            pacer = WallClockPacer(mission.backend.time_s)
             while not mission.done and await service.unfinished():
                 await service.advance(_SLICE_S)
+                if config.sim.realtime:
+                    await asyncio.sleep(pacer.delay_s(mission.backend.time_s))
             mission.stop()
             reports = [
                 _report(row, None if task is None else await store.get(task.id), problem, code)

@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 
 from fleetd.core.grid import GridSpec
+from fleetd.core.world.errors import WorldError
 from fleetd.core.world.generators import cave, maze, office, warehouse
 from fleetd.core.world.generators.common import (
     CLEARANCE_MARGIN_M,
@@ -72,17 +73,17 @@ def generate_world(
 
     Raises
     ------
-    ValueError
+    WorldError
         Unknown ``kind`` (the message lists the kinds), a non-positive ``resolution`` or a
-        ``size_m`` below the kind's minimum.
+        ``size_m`` below the kind's minimum (named as the config keys ``world.*``).
     """
     if kind not in _BUILDERS:
-        raise ValueError(f"unknown world kind {kind!r}; built-in kinds are {', '.join(_BUILDERS)}")
+        raise WorldError(f"unknown world kind {kind!r}; built-in kinds are {', '.join(_BUILDERS)}")
     builder, min_size_m = _BUILDERS[kind]
     if not (math.isfinite(resolution) and 0.0 < resolution <= 0.5):
-        raise ValueError(f"resolution must be in (0, 0.5] m/cell, got {resolution}")
+        raise WorldError(f"world.resolution must be in (0, 0.5] m/cell, got {resolution}")
     if not (math.isfinite(size_m) and size_m >= min_size_m):
-        raise ValueError(f"size_m for a {kind} world must be >= {min_size_m} m, got {size_m}")
+        raise WorldError(f"world.size_m for a {kind} world must be >= {min_size_m} m, got {size_m}")
     size_cells = round(size_m / resolution)
     scale = CellScale(resolution)
     rng = np.random.default_rng(seed)
