@@ -55,6 +55,18 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
 
 
+def _add_fleet(parser: argparse.ArgumentParser) -> None:
+    """The world, fleet and queue flags of the commands that serve tasks."""
+    parser.add_argument(
+        "--world", help="built-in world (office, maze, warehouse, cave) or map YAML"
+    )
+    parser.add_argument("--robots", type=int, help="number of robots (1..16)")
+    parser.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    parser.add_argument(
+        "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -94,16 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="explore until the map is complete before serving (default: serve at once)",
     )
-    serve.add_argument("--world", help="built-in world (office, maze, warehouse, cave) or map YAML")
-    serve.add_argument("--robots", type=int, help="number of robots (1..16)")
-    serve.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    _add_fleet(serve)
     serve.add_argument("--allocator", help="allocator plugin (hungarian, greedy)")
     serve.add_argument("--planner", help="planner plugin")
     serve.add_argument("--merger", help="map merger plugin")
     serve.add_argument("--max-sim-time", type=float, help="stop after this many sim seconds")
-    serve.add_argument(
-        "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
-    )
     _add_common(serve)
 
     run = commands.add_parser(
@@ -114,13 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="no terminal UI: log to stderr (the terminal UI is not built yet)",
     )
-    run.add_argument("--world", help="built-in world (office, maze, warehouse, cave) or map YAML")
-    run.add_argument("--robots", type=int, help="number of robots (1..16)")
-    run.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
+    _add_fleet(run)
     run.add_argument("--socket", help="control socket path (default: run.socket)")
-    run.add_argument(
-        "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
-    )
     _add_common(run)
 
     plugins = commands.add_parser("plugins", help="list every plugin role and its plugins")
