@@ -409,7 +409,9 @@ class DelayedCommands:
         """Set a robot's twist; it reaches the wheels one control period later."""
         if not (math.isfinite(linear) and math.isfinite(angular)):
             raise ValueError(f"{name}: velocity command must be finite, got ({linear}, {angular})")
-        self.sim.robot_names().index(name)
+        names = self.sim.robot_names()
+        if name not in names:
+            raise KeyError(f"no robot named {name!r}; robots: {names}")
         self._pending[name] = self.sim.settings.drive.clamp_twist(linear, angular)
 
     def stick(self, name: str, stuck: bool = True) -> None:
