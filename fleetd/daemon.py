@@ -16,7 +16,6 @@ import logging
 import os
 import signal
 from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +32,7 @@ from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.server import ControlServer
 from fleetd.services.pacing import WallClockPacer
-from fleetd.store import open_store
+from fleetd.services.sim_time_store import open_sim_time_store
 
 if TYPE_CHECKING:
     from collections.abc import Awaitable, Callable
@@ -105,14 +104,8 @@ class FleetDaemon:
             loop.add_signal_handler(signum, self.stop)
         setup = build_exploration(self.config, self.plugins, explore=True, serve_tasks=True)
         mission = setup.mission
-        origin = datetime.now(UTC)
         try:
-            async with open_store(
-                self.database, lambda: origin + timedelta(seconds=mission.backend.time_s)
-            ) as store:
-                latest = await store.latest_timestamp()
-                if latest is not None and latest >= origin:
-                    origin = latest + timedelta(seconds=1)
+            async with open_sim_time_store(self.database, mission.backend) as store:
                 self._service = build_task_service(self.config, self.plugins, setup, store)
                 await self._service.start()
                 self._publish()

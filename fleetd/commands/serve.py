@@ -8,7 +8,6 @@ import logging
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,8 +15,8 @@ from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.core.tasks.task_file import read_task_file
 from fleetd.services.pacing import WallClockPacer
+from fleetd.services.sim_time_store import open_sim_time_store
 from fleetd.services.task_service import ScheduledFault
-from fleetd.store import open_store
 
 if TYPE_CHECKING:
     from fleetd.config import FleetConfig
@@ -102,13 +101,6 @@ async def _serve(
 ) -> ServeSummary:
     setup = build_exploration(config, plugins, explore=explore_first, serve_tasks=True)
     mission = setup.mission
-    origin = datetime.now(UTC)
-
-    def sim_clock() -> datetime:
-        # the queue is stamped in sim time (as ROS nodes with use_sim_time), so its wait and
-        # travel times are those of the simulated fleet
-        return origin + timedelta(seconds=mission.backend.time_s)
-
     faults = config.faults
     scheduled = [ScheduledFault(faults.stuck_at_s, bot, "stick") for bot in faults.stuck_bots]
     scheduled += [
@@ -117,12 +109,7 @@ async def _serve(
     database = database_path(config)
     started = time.perf_counter()
     try:
-        async with open_store(database, sim_clock) as store:
-            # an earlier run's sim clock may have run ahead of the wall clock: start after it,
-            # so that time in the queue never goes backwards
-            latest = await store.latest_timestamp()
-            if latest is not None and latest >= origin:
-                origin = latest + timedelta(seconds=1)
+        async with open_sim_time_store(database, mission.backend) as store:
             service = build_task_service(
                 config,
                 plugins,
