@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,6 +21,13 @@ logger = logging.getLogger("fleetd")
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
+EXIT_DAEMON_NOT_RUNNING = 3
+
+_CLIENT_EPILOG = (
+    "exit codes: 0 ok, 1 failure, 2 bad input (the daemon's message names the field), "
+    "3 no daemon running on the socket"
+)
+_TASK_STATES = ("pending", "active", "succeeded", "failed", "canceled")
 
 # command-line flag -> dotted config key it overrides
 _EXPLORE_FLAGS = {
@@ -65,6 +73,74 @@ def _add_fleet(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--database", help="task queue SQLite file (default: tasks.db in run.state_dir)"
     )
+
+
+def _add_client(parser: argparse.ArgumentParser) -> None:
+    """The flags of the commands that talk to a running daemon."""
+    parser.add_argument(
+        "--socket",
+        help="the daemon's control socket (default: run.socket, else "
+        "$XDG_RUNTIME_DIR/fleetd/fleetd.sock, else fleetd.sock in run.state_dir)",
+    )
+    _add_common(parser)
+
+
+def _finite_float(text: str) -> float:
+    """A coordinate argument: a finite number (JSON has no NaN or Infinity)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _add_client_commands(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """``status``, ``task add|list|cancel`` and ``map save``: requests to a running daemon."""
+    status = commands.add_parser(
+        "status",
+        help="the running daemon's state: sim time, phase, coverage, robots, queue",
+        epilog=_CLIENT_EPILOG,
+    )
+    _add_client(status)
+
+    task = commands.add_parser("task", help="queue, list and cancel navigation tasks")
+    actions = task.add_subparsers(dest="task_action", required=True, metavar="ACTION")
+    add = actions.add_parser(
+        "add",
+        help="queue a goal for the fleet",
+        description="Queue a navigation goal at (X, Y) in the shared map frame. Negative "
+        "coordinates work as they are (fleetd task add -1.5 2).",
+        epilog=_CLIENT_EPILOG,
+    )
+    add.add_argument("x", type=_finite_float, metavar="X", help="goal x, m")
+    add.add_argument("y", type=_finite_float, metavar="Y", help="goal y, m")
+    add.add_argument("--priority", type=int, help="-1000..1000, higher is served first (default 0)")
+    add.add_argument(
+        "--key", help="idempotency key: a second add with the same key returns the first task"
+    )
+    _add_client(add)
+    listing = actions.add_parser("list", help="list the queue's tasks", epilog=_CLIENT_EPILOG)
+    listing.add_argument("--status", choices=_TASK_STATES, help="only tasks in this state")
+    _add_client(listing)
+    cancel = actions.add_parser(
+        "cancel", help="cancel a pending or active task", epilog=_CLIENT_EPILOG
+    )
+    cancel.add_argument("id", type=int, metavar="ID", help="the task's id")
+    _add_client(cancel)
+
+    map_command = commands.add_parser("map", help="the daemon's merged map")
+    map_actions = map_command.add_subparsers(dest="map_action", required=True, metavar="ACTION")
+    save = map_actions.add_parser(
+        "save",
+        help="write the merged map as map_server YAML + PGM",
+        description="The daemon writes map.yaml and map.pgm into DIR (created if missing); "
+        "a relative DIR is taken from the current directory.",
+        epilog=_CLIENT_EPILOG,
+    )
+    save.add_argument("directory", type=Path, metavar="DIR", help="output directory")
+    _add_client(save)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -125,8 +201,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--socket", help="control socket path (default: run.socket)")
     _add_common(run)
 
-    plugins = commands.add_parser("plugins", help="list every plugin role and its plugins")
-    _add_common(plugins)
+    _add_client_commands(commands)
+
+    plugins = commands.add_parser(
+        "plugins",
+        help="list every plugin role and its plugins",
+        description="With a daemon answering on the socket, list the plugins it has installed "
+        "and mark the ones it runs with (--json: its plugins.list result, "
+        '{"installed": {role: [name]}, "selected": {role: name}}). With no daemon there, say so '
+        "on stderr and list the plugins installed in this environment, marking the ones the "
+        'configuration selects (--json: {role: [{"name", "source", "selected"}]}). --local '
+        "always lists this environment's plugins.",
+    )
+    plugins.add_argument(
+        "--local",
+        action="store_true",
+        help="list this environment's plugins; do not ask a daemon",
+    )
+    _add_client(plugins)
     return parser
 
 
@@ -164,19 +256,19 @@ def _dispatch(args: argparse.Namespace) -> int:
 
     try:
         config = resolve_config(args)
+        if args.command in _CLIENT_COMMANDS or (args.command == "plugins" and not args.local):
+            return _run_client(args, config)
+        if args.command == "plugins":
+            return _local_plugins(config, as_json=args.json)
         plugins = PluginManager()
         plugins.load()
-        if args.command == "plugins":
-            from fleetd.commands.plugins import run_plugins
-
-            return run_plugins(config, plugins, as_json=args.json)
         plugins.validate_selection(config)
         if args.command == "run":
             if not args.headless:
                 raise UsageError("the terminal UI is not built yet: run with --headless")
             from fleetd.commands.run import run_daemon
 
-            return run_daemon(config, plugins)
+            return run_daemon(config, plugins, reload_config=lambda: resolve_config(args))
         if args.command == "serve":
             from fleetd.commands.serve import run_serve
 
@@ -192,6 +284,56 @@ def _dispatch(args: argparse.Namespace) -> int:
         return run_explore(config, plugins, as_json=args.json)
     except (ConfigError, PluginError, WorldError, TaskFileError, StoreError) as error:
         raise UsageError(str(error)) from error
+
+
+_CLIENT_COMMANDS = frozenset({"status", "task", "map"})
+
+
+def _run_client(args: argparse.Namespace, config: FleetConfig) -> int:
+    """A request to the daemon at the configured socket; its failures as exit codes."""
+    from fleetd.api.socket_path import socket_path
+    from fleetd.commands.remote import ClientError, DaemonUnreachable, RequestRejected
+
+    try:
+        return _client_command(args, config, socket_path(config))
+    except RequestRejected as error:
+        raise UsageError(str(error)) from error
+    except DaemonUnreachable as error:
+        sys.stderr.write(f"fleetd: error: {error}\n")
+        return EXIT_DAEMON_NOT_RUNNING
+    except ClientError as error:
+        sys.stderr.write(f"fleetd: error: {error}\n")
+        return EXIT_FAILURE
+
+
+def _client_command(args: argparse.Namespace, config: FleetConfig, socket: Path) -> int:
+    from fleetd.commands import client
+
+    as_json = args.json
+    if args.command == "status":
+        return client.run_status(socket, as_json=as_json)
+    if args.command == "map":
+        return client.run_map_save(socket, args.directory, as_json=as_json)
+    if args.command == "plugins":
+        return client.run_daemon_plugins(
+            socket, as_json=as_json, list_local=lambda: _local_plugins(config, as_json=as_json)
+        )
+    if args.task_action == "add":
+        return client.run_task_add(
+            socket, args.x, args.y, priority=args.priority, key=args.key, as_json=as_json
+        )
+    if args.task_action == "list":
+        return client.run_task_list(socket, status=args.status, as_json=as_json)
+    return client.run_task_cancel(socket, args.id, as_json=as_json)
+
+
+def _local_plugins(config: FleetConfig, *, as_json: bool) -> int:
+    from fleetd.commands.plugins import run_plugins
+    from fleetd.plugins.manager import PluginManager
+
+    plugins = PluginManager()
+    plugins.load()
+    return run_plugins(config, plugins, as_json=as_json)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -28,7 +28,9 @@ from fleetd.api.protocol import (
     REQUEST_TOO_LARGE,
     ProtocolError,
     error_line,
+    notification_line,
     parse_request,
+    reject_unknown,
     reply_line,
 )
 
@@ -41,6 +43,12 @@ logger = logging.getLogger(__name__)
 _DISCARD_S = 1.0
 _DISCARD_BYTES = 8 * MAX_LINE_BYTES
 """After refusing an oversized line, read and drop at most this much of it, this long."""
+
+_SUBSCRIBER_BACKLOG_BYTES = 4 << 20
+"""A subscriber this far behind its stream (bytes not yet taken) is disconnected."""
+
+SUBSCRIBE = "subscribe"
+"""The built-in method that turns a connection into a notification stream too."""
 
 _PEERCRED = struct.Struct("3i")
 """``struct ucred``: pid, uid, gid."""
@@ -60,9 +68,12 @@ class ControlServer:
     handlers : mapping of str to async callable
         Method name to ``async handler(params) -> result`` (JSON-serialisable). A handler
         raises :class:`ProtocolError` for a bad request; anything else it raises becomes an
-        internal error for that request alone.
+        internal error for that request alone. ``subscribe`` is built in: it adds the
+        connection to the receivers of :meth:`broadcast`.
     write_timeout_s : float
         A client that has not taken a reply after this long is disconnected, s.
+    subscriber_backlog_bytes : int
+        A subscriber this far behind its stream (bytes it has not taken) is disconnected.
     """
 
     def __init__(
@@ -71,12 +82,41 @@ class ControlServer:
         handlers: Mapping[str, Callable[[dict[str, Any]], Awaitable[Any]]],
         *,
         write_timeout_s: float = 5.0,
+        subscriber_backlog_bytes: int = _SUBSCRIBER_BACKLOG_BYTES,
     ) -> None:
         self.path = path
         self.handlers = dict(handlers)
+        self.handlers.setdefault(SUBSCRIBE, _subscribed)
         self.write_timeout_s = write_timeout_s
+        self.subscriber_backlog_bytes = subscriber_backlog_bytes
         self._server: asyncio.AbstractServer | None = None
         self._clients: set[asyncio.Task[None]] = set()
+        self._subscribers: set[asyncio.StreamWriter] = set()
+
+    @property
+    def subscribers(self) -> int:
+        """How many connections receive :meth:`broadcast`."""
+        return len(self._subscribers)
+
+    def broadcast(self, method: str, params: dict[str, Any]) -> None:
+        """Send a notification to every subscriber without waiting for any of them.
+
+        A subscriber more than ``subscriber_backlog_bytes`` behind is disconnected (the
+        others go on).
+        """
+        if not self._subscribers:
+            return
+        line = notification_line(method, params)
+        for writer in list(self._subscribers):
+            transport = writer.transport
+            if transport.is_closing():
+                self._subscribers.discard(writer)
+            elif transport.get_write_buffer_size() > self.subscriber_backlog_bytes:
+                logger.info("control client dropped: it did not read its stream")
+                self._subscribers.discard(writer)
+                transport.abort()
+            else:
+                writer.write(line)
 
     async def start(self) -> None:
         """Create the directory and the socket and start accepting clients.
@@ -161,18 +201,19 @@ class ControlServer:
                     return
                 except asyncio.IncompleteReadError:
                     return  # the client hung up (perhaps mid-line)
-                reply = await self._answer(line)
+                reply = await self._answer(line, writer)
                 if reply is not None and not await self._send(writer, reply):
                     return
         except (ConnectionError, asyncio.CancelledError):
             pass
         finally:
             self._clients.discard(task)
+            self._subscribers.discard(writer)
             writer.close()
             with contextlib.suppress(ConnectionError, OSError):
                 await writer.wait_closed()
 
-    async def _answer(self, line: bytes) -> bytes | None:
+    async def _answer(self, line: bytes, writer: asyncio.StreamWriter) -> bytes | None:
         """The reply line to one request line (None for a notification)."""
         try:
             request = parse_request(line, self.handlers)
@@ -182,6 +223,8 @@ class ControlServer:
             return None if notification else error_line(error)
         try:
             result = await self.handlers[request.method](request.params)
+            if request.method == SUBSCRIBE:
+                self._subscribers.add(writer)
             reply = reply_line(request.id, result)
         except ProtocolError as error:
             error.id = request.id
@@ -205,6 +248,11 @@ class ControlServer:
             logger.info("control client dropped: it did not read its replies")
             return False
         return True
+
+
+async def _subscribed(params: dict[str, Any]) -> dict[str, Any]:
+    reject_unknown(params, ())
+    return {"subscribed": True}
 
 
 async def _discard_rest(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import subprocess
@@ -13,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow
+from tests.support.daemon_process import ENV, ROOT, running_daemon
 
-ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
 
 
 class Client:
@@ -44,26 +43,8 @@ class Client:
 
 @pytest.fixture
 def daemon(tmp_path):
-    sock = tmp_path / "run" / "fleetd.sock"
-    database = tmp_path / "tasks.db"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "fleetd", "run", "--headless", "--robots", "2",
-         "--set", "world.size_m=8", "--set", "world.seed=1",
-         "--socket", str(sock), "--database", str(database)],
-        cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )  # fmt: skip
-    deadline = time.monotonic() + 60.0
-    while not sock.exists():
-        assert process.poll() is None, process.communicate()[1].decode()
-        assert time.monotonic() < deadline, "the daemon did not open its socket"
-        time.sleep(0.1)
-    yield process, sock, database
-    if process.poll() is None:
-        process.kill()
-    process.communicate()  # reaps it and closes its pipes
+    with running_daemon(tmp_path) as started:
+        yield started.process, started.socket, started.database
 
 
 def test_the_daemon_serves_a_task_and_stops_cleanly_on_sigterm(daemon):
@@ -74,7 +55,7 @@ def test_the_daemon_serves_a_task_and_stops_cleanly_on_sigterm(daemon):
         assert status["protocol"] == 1 and status["robots"] == 2
         robots = client.call("robots.list")["result"]
         assert [robot["name"] for robot in robots] == ["bot0", "bot1"]
-        assert "hungarian" in client.call("plugins.list")["result"]["allocator"]
+        assert "hungarian" in client.call("plugins.list")["result"]["installed"]["allocator"]
         # bad requests are refused with the reason, and the daemon keeps going
         assert "params.x" in str(client.call("task.submit", x="one", y=0.0)["error"])
         outside = client.call("task.submit", x=50.0, y=0.0)["error"]
@@ -94,6 +75,14 @@ def test_the_daemon_serves_a_task_and_stops_cleanly_on_sigterm(daemon):
         assert listed["status"] == "succeeded", listed
         assert listed["bot"] in ("bot0", "bot1")
         assert client.call("status")["result"]["queue"]["succeeded"] == 1
+        # once the map is complete, exploration.start sends the fleet exploring again
+        deadline = time.monotonic() + 120.0
+        while client.call("status")["result"]["exploration"] != "complete":
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        restarted = client.call("exploration.start")["result"]
+        assert restarted == {"exploration": "running"}
+        assert client.call("status")["result"]["phase"] == "exploring"
     finally:
         client.close()
     process.send_signal(signal.SIGTERM)
@@ -109,7 +98,7 @@ def test_the_daemon_serves_a_task_and_stops_cleanly_on_sigterm(daemon):
          "    async with open_store(sys.argv[1]) as store:\n"
          "        print([t.status.value for t in await store.tasks()])\n"
          "asyncio.run(main())", str(database)],
-        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+        cwd=ROOT, env=ENV, capture_output=True, text=True,
     )  # fmt: skip
     assert check.stdout.strip() == "['succeeded']", check.stderr
 
@@ -119,7 +108,7 @@ def test_a_second_daemon_on_the_same_socket_is_refused(daemon, tmp_path):
     second = subprocess.run(
         [sys.executable, "-m", "fleetd", "run", "--headless", "--set", "world.size_m=8",
          "--socket", str(sock), "--database", str(tmp_path / "other.db")],
-        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+        cwd=ROOT, env=ENV, capture_output=True, text=True,
         timeout=120,
     )  # fmt: skip
     assert second.returncode != 0

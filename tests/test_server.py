@@ -174,3 +174,34 @@ async def test_a_path_that_is_not_a_socket_is_refused(tmp_path):
     with pytest.raises(ServerError, match="not a socket"):
         await ControlServer(path, HANDLERS).start()
     assert path.read_text() == "not a socket"
+
+
+async def test_subscribers_get_broadcasts_and_one_that_does_not_read_is_dropped(tmp_path):
+    path = tmp_path / "run" / "fleetd.sock"
+    async with ControlServer(path, HANDLERS, subscriber_backlog_bytes=1 << 20) as server:
+        reader, writer = await connect(server)
+        _, plain = await connect(server)
+        subscribed = await call(reader, writer, request("subscribe", {}))
+        assert subscribed["result"] == {"subscribed": True}
+        assert server.subscribers == 1
+        server.broadcast("snapshot", {"sim_time_s": 1.5})
+        note = json.loads(await asyncio.wait_for(reader.readline(), 5.0))
+        assert note == {"jsonrpc": "2.0", "method": "snapshot", "params": {"sim_time_s": 1.5}}
+        # a second subscriber that never reads: the socket buffers fill, then the backlog
+        sleeper = socket.socket(socket.AF_UNIX)
+        sleeper.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sleeper.connect(str(path))
+        sleeper.sendall(request("subscribe", {}) + b"\n")
+        for _ in range(100):
+            if server.subscribers == 2:
+                break
+            await asyncio.sleep(0.02)
+        assert server.subscribers == 2
+        blob = {"blob": "z" * 50_000}
+        for _ in range(200):  # 10 MB to each subscriber; the reading one keeps up
+            server.broadcast("event", blob)
+            assert json.loads(await asyncio.wait_for(reader.readline(), 5.0))["params"] == blob
+        assert server.subscribers == 1  # the sleeper was dropped, the reader kept
+        assert (await call(reader, writer, request("double", {"x": 2})))["result"] == 4
+        sleeper.close()
+        await hang_up(writer, plain)

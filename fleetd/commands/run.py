@@ -1,4 +1,4 @@
-"""``fleetd run --headless``: the fleet as a daemon, controlled through its socket."""
+"""``fleetd run``: the fleet as a daemon, controlled through its socket (and the TUI)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,30 @@ from fleetd.commands.serve import database_path
 from fleetd.daemon import FleetDaemon
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from fleetd.config import FleetConfig
     from fleetd.plugins.manager import PluginManager
 
+_RUN_OVERRIDES = {"run.max_sim_time_s": 1e7}
+"""A serving daemon runs until stopped: the mission's time limit does not end it."""
 
-def run_daemon(config: FleetConfig, plugins: PluginManager) -> int:
-    """Run until SIGTERM or SIGINT; 0 on a clean stop."""
-    # a serving daemon runs until stopped: the mission's time limit does not end it
-    config = config.with_overrides({"run.max_sim_time_s": 1e7}, source="fleetd run")
-    return asyncio.run(FleetDaemon(config, plugins, database_path(config)).run())
+
+def daemon_config(config: FleetConfig) -> FleetConfig:
+    """``config`` as a daemon runs it."""
+    return config.with_overrides(_RUN_OVERRIDES, source="fleetd run")
+
+
+def run_daemon(
+    config: FleetConfig,
+    plugins: PluginManager,
+    reload_config: Callable[[], FleetConfig] | None = None,
+) -> int:
+    """Run headless until SIGTERM or SIGINT; 0 on a clean stop.
+
+    ``reload_config`` reads the config again (for SIGHUP and ``config.reload``).
+    """
+    config = daemon_config(config)
+    reload = None if reload_config is None else (lambda: daemon_config(reload_config()))
+    daemon = FleetDaemon(config, plugins, database_path(config), reload_config=reload)
+    return asyncio.run(daemon.run())

@@ -121,6 +121,10 @@ class TaskStore:
     def _now(self) -> str:
         return format_timestamp(self._clock())
 
+    def now(self) -> datetime:
+        """The queue clock's time now (what it stamps ``added_at`` with)."""
+        return self._clock()
+
     # -- reads ----------------------------------------------------------------------------------
 
     async def get(self, task_id: int) -> Task:

@@ -119,6 +119,7 @@ class RobotAgent:
     _costmap_snapshot: Costmap | None = None
     solo: SoloExploration | None = None
     _scan_points_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    _scan_returns_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     trajectory_error: TrajectoryError = field(default_factory=TrajectoryError)
 
     def __post_init__(self) -> None:
@@ -193,7 +194,8 @@ class RobotAgent:
     def _integrate(self, scan: LaserScan, others_xy: list[tuple[float, float]]) -> None:
         self.last_scan_stamp_s = scan.stamp_s
         pose = self.working_pose
-        self._scan_points_map = self._unmapped_returns(scan, pose)
+        self._scan_returns_map = scan.endpoints(self.map_pose)
+        self._scan_points_map = self._unmapped_returns(scan, pose, self._scan_returns_map)
         ranges = scan.ranges
         if self.merged:
             ranges = mask_robot_returns(scan, pose, others_xy, self.body_radius_m)
@@ -212,14 +214,16 @@ class RobotAgent:
             static=self.static_costmap,
         )
 
-    def _unmapped_returns(self, scan: LaserScan, working_pose: Pose2D) -> np.ndarray:
+    def _unmapped_returns(
+        self, scan: LaserScan, working_pose: Pose2D, points: np.ndarray
+    ) -> np.ndarray:
         """``(M, 2)`` map-frame returns that the static costmap does not explain.
 
         Walls the map holds are the costmap's to keep the robot from (the planner may take it
         closer to them than the monitor's margin); what the monitor watches is the rest: other
-        robots, obstacles that moved, walls not mapped yet.
+        robots, obstacles that moved, walls not mapped yet. ``points`` are the scan's returns
+        in the map frame.
         """
-        points = scan.endpoints(self.map_pose)
         if self.static_costmap is None:
             return points
         novel = novel_returns(
@@ -227,12 +231,16 @@ class RobotAgent:
         )
         return points[novel[np.isfinite(scan.ranges)]]
 
-    def guard(self, linear: float, angular: float) -> tuple[float, float]:
+    def guard(
+        self, linear: float, angular: float, *, every_return: bool = False
+    ) -> tuple[float, float]:
         """A command as the wheels may take it: capped in speed zones, slowed by the collision
         monitor when on.
 
-        The latest scan's unmapped returns are carried to the current pose (they were kept in
-        the map frame), so the robot's own motion since the sweep is accounted for.
+        The latest scan's unmapped returns (with ``every_return``, all its returns: a person
+        driving by hand has no plan that keeps off mapped walls) are carried to the current
+        pose (they were kept in the map frame), so the robot's own motion since the sweep is
+        accounted for.
         """
         if self.filters is not None and self.filters.speed_zones and self.merged:
             pose = self.working_pose
@@ -241,7 +249,8 @@ class RobotAgent:
                 linear = min(max(linear, -limit), limit)
         if self.collision_monitor is None:
             return linear, angular
-        points = points_in_body_frame(self._scan_points_map, self.map_pose)
+        watched = self._scan_returns_map if every_return else self._scan_points_map
+        points = points_in_body_frame(watched, self.map_pose)
         return limit_twist(linear, angular, points, self.collision_monitor)
 
     def robot_map(self) -> RobotMap:

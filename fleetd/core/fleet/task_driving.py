@@ -161,13 +161,17 @@ class TaskBoard:
     def idle_robots(self) -> dict[str, Pose2D]:
         """Robots that may take a task now, with their shared-frame poses.
 
-        Merged, not disabled, not holding a task; during exploration they leave their frontier
-        for the task.
+        Merged, not disabled, not driven by hand, not holding a task; during exploration they
+        leave their frontier for the task.
         """
+        mission = self._mission
         return {
             agent.name: agent.working_pose
-            for agent in self._mission.agents
-            if agent.merged and agent.name not in self.active and agent.name not in self.disabled
+            for agent in mission.agents
+            if agent.merged
+            and agent.name not in self.active
+            and agent.name not in self.disabled
+            and agent.name not in mission.manual
         }
 
     def start(self, bot: str, task_id: int, goal: Pose2D) -> None:

@@ -126,6 +126,8 @@ class Navigator:
         self.goal: Pose2D | None = None
         self.last_result: NavResult | None = None
         self.last_plan: PlanResult | None = None
+        self.recoveries_total = 0
+        """Recovery behaviours run over every goal so far (the UI's counter)."""
         self._reset_goal_state(0.0, None)
 
     def _reset_goal_state(self, now_s: float, pose: Pose2D | None) -> None:
@@ -167,6 +169,11 @@ class Navigator:
             self._relax_radius_m = self.goal_options.relax_radius_m
         if self.goal_options.max_recoveries is not None:
             self._recoveries_left = self.goal_options.max_recoveries
+
+    def use_planner(self, planner: Planner) -> None:
+        """Plan with ``planner`` from now on; an active goal is replanned at the next cycle."""
+        self.planner = planner
+        self._replan_requested = True
 
     def cancel(self, now_s: float, reason: str = "canceled") -> None:
         """Cancel the active goal, if any."""
@@ -284,6 +291,7 @@ class Navigator:
         if result.status is PlanStatus.START_OCCUPIED:
             logger.debug("start occupied (%s): backing up", result.message)
             self._recoveries += 1
+            self.recoveries_total += 1
             self._backup_until_s = now_s + self.settings.backup_duration_s
         self._replan_requested = True
         return False
@@ -301,6 +309,7 @@ class Navigator:
         self._next_recovery += 1
         self._recoveries_left -= 1
         self._recoveries += 1
+        self.recoveries_total += 1
         logger.debug("recovery %s after %s: %s", kind.value, name, message)
         self.controller.clear()
         if kind is RecoveryKind.CLEAR_COSTMAP and self.clear_obstacles is not None:
