@@ -190,18 +190,31 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(serve)
 
     run = commands.add_parser(
-        "run", help="run the fleet as a daemon serving tasks on its control socket"
+        "run",
+        help="run the fleet as a daemon serving tasks on its control socket, in the terminal UI",
+        description="Explore, then serve the tasks sent to the control socket, until stopped. "
+        "With the terminal UI (the default) the simulation is paced to the wall clock (--fast: "
+        "as fast as the machine allows) and the log goes to fleetd.log in run.state_dir; "
+        "--headless logs to stderr and stops on SIGTERM or SIGINT, SIGHUP reloads the config.",
     )
     run.add_argument(
-        "--headless",
+        "--headless", action="store_true", help="no terminal UI: a daemon logging to stderr"
+    )
+    run.add_argument(
+        "--fast",
         action="store_true",
-        help="no terminal UI: log to stderr (the terminal UI is not built yet)",
+        help="with the terminal UI: simulate as fast as possible, not in real time",
     )
     _add_fleet(run)
     run.add_argument("--socket", help="control socket path (default: run.socket)")
     _add_common(run)
 
     _add_client_commands(commands)
+
+    tui = commands.add_parser(
+        "tui", help="attach the terminal UI to a running daemon", epilog=_CLIENT_EPILOG
+    )
+    _add_client(tui)
 
     plugins = commands.add_parser(
         "plugins",
@@ -256,6 +269,8 @@ def _dispatch(args: argparse.Namespace) -> int:
 
     try:
         config = resolve_config(args)
+        if args.command == "tui":
+            return _attach_tui(config)
         if args.command in _CLIENT_COMMANDS or (args.command == "plugins" and not args.local):
             return _run_client(args, config)
         if args.command == "plugins":
@@ -264,11 +279,14 @@ def _dispatch(args: argparse.Namespace) -> int:
         plugins.load()
         plugins.validate_selection(config)
         if args.command == "run":
-            if not args.headless:
-                raise UsageError("the terminal UI is not built yet: run with --headless")
-            from fleetd.commands.run import run_daemon
+            from fleetd.commands.run import run_daemon, run_with_tui
 
-            return run_daemon(config, plugins, reload_config=lambda: resolve_config(args))
+            def reload() -> FleetConfig:
+                return resolve_config(args)
+
+            if args.headless:
+                return run_daemon(config, plugins, reload_config=reload)
+            return run_with_tui(config, plugins, reload_config=reload, fast=args.fast)
         if args.command == "serve":
             from fleetd.commands.serve import run_serve
 
@@ -287,6 +305,22 @@ def _dispatch(args: argparse.Namespace) -> int:
 
 
 _CLIENT_COMMANDS = frozenset({"status", "task", "map"})
+
+
+def _attach_tui(config: FleetConfig) -> int:
+    """``fleetd tui``: the terminal UI on a running daemon (exit 3 when none is running)."""
+    from fleetd.api.socket_path import socket_path
+    from fleetd.commands.remote import START_HINT
+
+    socket = socket_path(config)
+    if not socket.exists():
+        sys.stderr.write(f"fleetd: error: no fleetd daemon at {socket}; {START_HINT}\n")
+        return EXIT_DAEMON_NOT_RUNNING
+    from fleetd.commands.run import log_to_file
+    from tui.app import run_tui
+
+    log_to_file(Path(config.run.state_dir).expanduser() / "fleetd-tui.log")
+    return run_tui(socket)
 
 
 def _run_client(args: argparse.Namespace, config: FleetConfig) -> int:

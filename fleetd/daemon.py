@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from fleetd.api.protocol import PROTOCOL_VERSION
 from fleetd.api.socket_path import socket_path
 from fleetd.api.views import path_points, robot_view, task_view
@@ -39,8 +41,6 @@ from fleetd.services.sim_time_store import open_sim_time_store
 
 if TYPE_CHECKING:
     from collections.abc import Callable
-
-    import numpy as np
 
     from fleetd.assembly import ExplorationSetup
     from fleetd.config import FleetConfig
@@ -119,6 +119,7 @@ class FleetDaemon:
         self._stop = asyncio.Event()
         self._rtf_samples: collections.deque[tuple[float, float]] = collections.deque()
         self._last_broadcast_wall = -1e9
+        self._merges_seen = -1
         self._background: set[asyncio.Task[Any]] = set()
 
     @property
@@ -222,11 +223,18 @@ class FleetDaemon:
         while len(self._rtf_samples) > 2 and wall - self._rtf_samples[0][0] > _RTF_WINDOW_S:
             self._rtf_samples.popleft()
         snapshot = self.snapshot
-        version = mission.stats.map_updates
-        if version != snapshot.map_version and mission.merged is not None:
-            snapshot.occupancy = mission.merged.occupancy()
-            snapshot.map_spec = mission.merged.spec
-            snapshot.map_version = version
+        merged = mission.merged
+        if mission.stats.map_updates != self._merges_seen and merged is not None:
+            self._merges_seen = mission.stats.map_updates
+            occupancy = merged.occupancy()
+            unchanged = (
+                snapshot.occupancy is not None
+                and snapshot.map_spec == merged.spec
+                and np.array_equal(snapshot.occupancy, occupancy)
+            )
+            if not unchanged:  # the version counts changes, so clients fetch only those
+                snapshot.occupancy, snapshot.map_spec = occupancy, merged.spec
+                snapshot.map_version += 1
         snapshot.robots = [robot_view(agent, mission) for agent in mission.agents]
         snapshot.frontier_goals = path_points(mission.frontier_points, _FRONTIER_POINTS)
         live = await self.service.store.tasks([TaskStatus.PENDING, TaskStatus.ACTIVE])

@@ -25,6 +25,7 @@ from fleetd.api.protocol import (
 )
 from fleetd.api.views import task_view
 from fleetd.config import ConfigError
+from fleetd.core.fleet.operator import FleetOperator
 from fleetd.core.tasks.model import TaskError, TaskStatus
 from fleetd.core.world.mapio import save_map
 from fleetd.core.world.occupancy_map import OccupancyMap
@@ -77,7 +78,12 @@ class ControlMethods:
             "teleop": self.teleop,
             "teleop.release": self.teleop_release,
             "fault.inject": self.fault_inject,
+            "events.recent": self.events_recent,
         }
+
+    @property
+    def _operator(self) -> FleetOperator:
+        return FleetOperator(self._service.mission)
 
     @property
     def _service(self) -> TaskService:
@@ -126,6 +132,12 @@ class ControlMethods:
             )
             self._encoded = (version, encoded)
         return self._encoded[1]
+
+    async def events_recent(self, params: dict[str, Any]) -> list[dict[str, Any]]:
+        reject_unknown(params, ("limit",))
+        limit = require_int(params, "limit", minimum=1, maximum=1000, default=100)
+        events = self.daemon.events
+        return [] if events is None else list(events.recent)[-limit:]
 
     async def plugins_list(self, params: dict[str, Any]) -> dict[str, Any]:
         reject_unknown(params, ())
@@ -188,21 +200,21 @@ class ControlMethods:
     async def exploration_start(self, params: dict[str, Any]) -> dict[str, str]:
         reject_unknown(params, ())
         async with self.daemon.fleet_lock:
-            self._service.mission.restart_exploration()
+            self._operator.restart_exploration()
             await self.daemon.publish()
         return {"exploration": self._exploration_state()}
 
     async def exploration_pause(self, params: dict[str, Any]) -> dict[str, str]:
         reject_unknown(params, ())
         async with self.daemon.fleet_lock:
-            self._service.mission.pause_exploration()
+            self._operator.pause_exploration()
             await self.daemon.publish()
         return {"exploration": self._exploration_state()}
 
     async def exploration_resume(self, params: dict[str, Any]) -> dict[str, str]:
         reject_unknown(params, ())
         async with self.daemon.fleet_lock:
-            self._service.mission.resume_exploration()
+            self._operator.resume_exploration()
             await self.daemon.publish()
         return {"exploration": self._exploration_state()}
 
@@ -232,7 +244,7 @@ class ControlMethods:
         else:
             async with self.daemon.fleet_lock:
                 try:
-                    until = mission.drive_manually(bot, linear, angular, timeout_s)
+                    until = self._operator.drive_manually(bot, linear, angular, timeout_s)
                     await self.daemon.publish()
                 except ValueError as error:
                     raise ProtocolError(DAEMON_BUSY, str(error), data={"bot": bot}) from None
@@ -242,7 +254,7 @@ class ControlMethods:
         reject_unknown(params, ("bot",))
         bot = self._robot(params)
         async with self.daemon.fleet_lock:
-            self._service.mission.release_manual(bot)
+            self._operator.release_manual(bot)
             await self.daemon.publish()
         return {"bot": bot, "manual": False}
 
@@ -254,7 +266,7 @@ class ControlMethods:
         async with self.daemon.fleet_lock:
             mission = service.mission
             if kind == "disable":
-                mission.release_manual(bot)
+                self._operator.release_manual(bot)
                 mission.tasks.disable(bot, "disabled by fault injection")
             else:
                 mission.backend.stick(bot, kind == "stick")  # type: ignore[attr-defined]
@@ -298,7 +310,7 @@ async def reload_config(daemon: FleetDaemon) -> dict[str, Any]:
     service = daemon.service
     assert service is not None
     async with daemon.fleet_lock:
-        service.mission.use_plugins(**built)
+        FleetOperator(service.mission).use_plugins(**built)
         if "allocator" in built:
             service.allocator = built["allocator"]
         if "planner" in plan.roles:

@@ -203,7 +203,9 @@ def test_bad_arguments_exit_2_before_any_request(args, capsys):
 
 # -- no daemon ------------------------------------------------------------------------------
 
-CLIENT_COMMANDS = [["status"], ["task", "list"], ["task", "add", "1", "1"], ["task", "cancel", "1"]]
+CLIENT_COMMANDS = [
+    ["status"], ["task", "list"], ["task", "add", "1", "1"], ["task", "cancel", "1"], ["tui"]
+]  # fmt: skip
 
 
 @pytest.mark.parametrize("command", CLIENT_COMMANDS)

@@ -226,6 +226,10 @@ async def test_subscribers_get_snapshots_and_events(daemon):
         assert times == sorted(times) and times[-1] > times[0]
         paused = next(e for e in seen["event"] if "paused" in e["message"])
         assert paused["level"] == "info" and paused["sim_time_s"] > 0
+        recent = await listener.call("events.recent", limit=1000)
+        assert paused in recent
+        assert any("control socket" in event["message"] for event in recent)  # before us
+        assert len(await listener.call("events.recent", limit=1)) == 1
 
 
 async def test_config_reload_swaps_plugins_refuses_bad_configs_and_follows_sighup(daemon, client):

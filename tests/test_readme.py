@@ -14,7 +14,7 @@ def _commands() -> list[str]:
 
 def test_readme_opens_with_an_install_and_run_command_and_a_test_command():
     install_and_run, test = _commands()
-    assert "pip install ." in install_and_run and "fleetd explore" in install_and_run
+    assert "pip install ." in install_and_run and "fleetd run --robots 4" in install_and_run
     assert "pytest" in test
 
 

@@ -27,8 +27,6 @@ from fleetd.core.navigation.navigator import GoalOptions
 from fleetd.core.navigation.result import NavStatus
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
-
     from fleetd.core.allocation.protocol import Allocator
     from fleetd.core.costmap.fleet_costmap import StaticCostmap
     from fleetd.core.costmap.values import Costmap
@@ -38,8 +36,6 @@ if TYPE_CHECKING:
     from fleetd.core.merging.maps import MapMerger, MergedMap
     from fleetd.core.metrics.coverage import CoverageReference
     from fleetd.core.metrics.map_agreement import MapAgreementReference
-    from fleetd.core.planning.protocol import Planner
-    from fleetd.core.planning.smoothing import PathSmoother
     from fleetd.core.sim.backend import RobotBackend
 
 logger = logging.getLogger(__name__)
@@ -184,6 +180,7 @@ class FleetMission:
         self.traffic = TrafficManager()
         self.manual = ManualControl()
         self.exploration_paused = False
+        """Set by :class:`~fleetd.core.fleet.operator.FleetOperator`: no exploration decisions."""
         self._returning: set[str] = set()
         for agent in agents:
             if not agent.merged:
@@ -260,67 +257,16 @@ class FleetMission:
                 return agent
         raise ValueError(f"no robot named {bot!r}; robots: {[a.name for a in self.agents]}")
 
-    # -- operator control -----------------------------------------------------------------------
-
-    def drive_manually(self, bot: str, linear: float, angular: float, timeout_s: float) -> float:
-        """Teleop: drive ``bot`` at (``linear``, ``angular``) for ``timeout_s`` of sim time.
-
-        The robot leaves exploration (its goal is dropped) until :meth:`release_manual` or
-        :data:`~fleetd.core.fleet.manual.RELEASE_AFTER_S` without a command; the collision
-        monitor still guards it. Returns the sim time the command holds until.
-
-        Raises
-        ------
-        ValueError
-            An unknown or disabled robot, or one serving a task.
-        """
-        agent = self.agent(bot)
-        held = self.tasks.active.get(bot)
-        if held is not None:
-            raise ValueError(f"{bot} is serving task {held.task_id}; cancel the task first")
-        if bot in self.tasks.disabled:
-            raise ValueError(f"{bot} is disabled")
-        now = self.backend.time_s
-        if bot not in self.manual:
-            self.traffic.redirect(bot, None, None)
-            agent.navigator.cancel(now, "taken over by teleop")
-            agent.navigator.status = NavStatus.IDLE
-            self.release(bot)
-            logger.info("%s: under manual control at sim time %.1f s", bot, now)
-        return self.manual.command(bot, linear, angular, now, timeout_s).until_s
-
-    def release_manual(self, bot: str) -> bool:
-        """Return a teleoperated robot to autonomy; False if it was not under manual control."""
-        self.agent(bot)
-        released = self.manual.release(bot)
-        if released:
-            logger.info("%s: back to autonomy at sim time %.1f s", bot, self.backend.time_s)
-        return released
-
-    def pause_exploration(self) -> None:
-        """Stop exploring: exploring robots drop their goals and wait (tasks go on)."""
-        if self.exploration_paused:
-            return
-        self.exploration_paused = True
-        now = self.backend.time_s
-        for agent in self.agents:
-            if self.goals.get(agent.name) is not None and not self.traffic.is_yielding(agent.name):
-                agent.navigator.cancel(now, "exploration paused")
-                agent.navigator.status = NavStatus.IDLE
-                self.goals[agent.name] = None
-        logger.info("exploration paused at sim time %.1f s", now)
-
-    def resume_exploration(self) -> None:
-        """Explore again after :meth:`pause_exploration` (decisions are taken at once)."""
-        if not self.exploration_paused:
-            return
-        self.exploration_paused = False
+    def schedule_decision(self) -> None:
+        """Run the exploration strategy at the next control period."""
         self._last_decision_s = -1e9
-        logger.info("exploration resumed at sim time %.1f s", self.backend.time_s)
 
-    def restart_exploration(self) -> None:
-        """Explore again once exploration is over (the world may have changed)."""
-        self.resume_exploration()
+    def schedule_map_update(self) -> None:
+        """Merge the maps at the next control period."""
+        self._last_map_update_s = -1e9
+
+    def reopen_exploration(self) -> None:
+        """Explore again after exploration completed (the world may have changed)."""
         if not self.exploration_complete or self.done:
             return
         self.exploration_complete = False
@@ -329,37 +275,8 @@ class FleetMission:
             if agent.solo is not None:
                 agent.solo.complete = False
         self.phase = MissionPhase.EXPLORING
-        self._last_decision_s = -1e9
+        self.schedule_decision()
         logger.info("exploration restarted at sim time %.1f s", self.backend.time_s)
-
-    def use_plugins(
-        self,
-        *,
-        strategy: ExplorationStrategy | None = None,
-        merger: MapMerger | None = None,
-        allocator: Allocator | None = None,
-        planner: Callable[[], Planner] | None = None,
-        smoother: Callable[[], PathSmoother | None] | None = None,
-    ) -> None:
-        """Swap plugins while running (None keeps one); robots replan with a new planner.
-
-        ``planner`` and ``smoother`` are factories: every robot gets its own instance.
-        A new merger starts from the robots' maps as they are; a frame-estimating one
-        places them again.
-        """
-        if strategy is not None:
-            self.strategy = strategy
-            self._last_decision_s = -1e9
-        if merger is not None:
-            self.merger = merger
-            self._last_map_update_s = -1e9
-        if allocator is not None:
-            self.allocator = allocator
-        for agent in self.agents:
-            if planner is not None:
-                agent.navigator.use_planner(planner())
-            if smoother is not None:
-                agent.navigator.smoother = smoother()
 
     # -- stages ---------------------------------------------------------------------------------
 

@@ -1,0 +1,1 @@
+"""The TUI's widgets: header, map view, tables, events log."""
