@@ -248,14 +248,22 @@ async def test_config_reload_swaps_plugins_refuses_bad_configs_and_follows_sighu
             await client.call("config.reload")
         assert refused.value.code == -32003 and refused.value.data["key"] == key
         assert (await client.call("status"))["selected"]["allocator"] == "greedy"
-    daemon.config.write_text('[planning]\nsmoother = ""\n')
+    daemon.config.write_text('[planning]\nsmoother = ""\n[merging]\nmerger = "overlap"\n')
     daemon.process.send_signal(signal.SIGHUP)
 
     async def reloaded():
         selected = (await client.call("status"))["selected"]
-        return selected["smoother"] == "" and selected["allocator"] == "hungarian"
+        return selected["smoother"] == "" and selected["allocator"] == "hungarian" and (
+            selected["merger"] == "overlap"
+        )
 
     await wait_for(reloaded, 10.0)
+    # the fleet goes on with the new merger: the map keeps being merged, nothing crashed
+    before = await client.call("status")
+    await asyncio.sleep(2.0)
+    after = await client.call("status")
+    assert after["sim_time_s"] > before["sim_time_s"] + 1.0
+    assert len(decode_map(await client.call("map.get"))[0]) > 0
     assert daemon.process.poll() is None
 
 
