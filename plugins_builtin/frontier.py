@@ -11,12 +11,20 @@ everyone else, so robots spread over regions rather than over the pieces of one 
 
 Hysteresis: a robot whose frontier still exists gets ``switch_margin_m`` off that frontier's
 cost, so it only switches for a clearly better one, and it follows the frontier as it recedes.
-Frontiers near another robot's goal lose ``claim_discount`` of their length gain; failed goals
+Frontiers near another robot's goal lose ``claim_discount`` of their length gain (and the area
+the goals share); a place has one owner, the robot nearest its goal, and only goals still on a
+frontier claim (:mod:`fleetd.core.exploration.claims`): mutual claims made two robots with close
+goals leave them and come back every other decision (seed 3: T99 556 s -> 480 s). Failed goals
 are blacklisted by the mission.
+
+The allocator minimises the sum of ``cost ** assignment_exponent`` (costs shifted to >= 1): with
+2 it is a smooth min-max, so no robot is sent across the map while another takes two near
+goals; a per-robot allocator's choices do not change (seeds 0-4: mean T99 476 s -> 463 s).
 
 Frontiers longer than ``max_frontier_length_m`` (0: no limit) are split into runs so an exclusive
 allocator can send two robots to one long opening; robots such an allocator leaves without a
-frontier (fewer frontiers than robots) get a second round, so at most two robots share one.
+frontier (fewer frontiers than robots) get further rounds, up to ``max_rounds`` in all, so at
+most ``max_rounds`` robots share one.
 Frontiers of fewer than ``min_frontier_cells`` cells (0.4 m by default) are ignored. A larger
 minimum (explore_lite's 0.75 m) saves the tail spent on pockets of ragged walls, but the
 doorway of a start room seen at a slant can be shorter than that, and exploration then ends
@@ -32,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from fleetd.core.allocation.protocol import Assignment
+from fleetd.core.exploration.claims import exclusive_claims
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
 from fleetd.core.exploration.unknown_area import overlap_counts, summed_area, window_counts
@@ -53,6 +62,8 @@ _DEFAULTS: dict[str, float] = {
     "max_frontier_length_m": 4.0,
     "area_gain_weight": 0.6,
     "area_radius_m": 2.0,
+    "assignment_exponent": 2.0,
+    "max_rounds": 2,
 }
 
 
@@ -79,6 +90,8 @@ class FrontierStrategy:
         self.max_frontier_length_m = float(settings["max_frontier_length_m"]) or math.inf
         self.area_gain_weight = float(settings["area_gain_weight"])
         self.area_radius_m = float(settings["area_radius_m"])
+        self.assignment_exponent = max(1.0, float(settings["assignment_exponent"]))
+        self.max_rounds = max(1, int(settings["max_rounds"]))
 
     def decide(self, view: ExplorationView) -> ExplorationDecision:
         """Detect frontiers and (re)assign every robot to one."""
@@ -108,11 +121,12 @@ class FrontierStrategy:
             )
 
         current = self._current_frontiers(view.robots, frontiers)
+        claims = self._claims(view, current, distance)
         cost = self.distance_weight * distance - self.gain_weight * self._gains(
-            view, frontiers, points
+            view, frontiers, points, claims
         )
         if self.area_gain_weight > 0.0:
-            cost -= self.area_gain_weight * self._area_gains(view, frontiers)
+            cost -= self.area_gain_weight * self._area_gains(view, frontiers, claims)
         for robot_index, frontier_index in current.items():
             cost[robot_index, frontier_index] -= self.switch_margin_m
         finite = np.isfinite(cost)
@@ -144,31 +158,48 @@ class FrontierStrategy:
     def _assign(
         self, view: ExplorationView, cost: np.ndarray, frontiers: list[Frontier]
     ) -> list[Assignment]:
-        """The allocator's assignment; robots an exclusive one left out get a second round.
+        """The allocator's assignment; robots an exclusive one left out get further rounds.
 
+        ``cost`` is (R, F), >= 1 where finite. The allocator sees ``cost ** assignment_exponent``.
         With more robots than frontiers an exclusive allocator leaves robots idle; each of them
         is better off heading for the unexplored side of a frontier another robot has than
-        waiting. The second round runs the allocator again for those robots alone, on costs
-        where the taken frontiers have lost ``claim_discount`` of their gain.
+        waiting. Each further round runs the allocator again for the robots still left alone, on
+        costs where the taken frontiers have lost ``claim_discount`` of their gain, until every
+        robot that reaches a frontier has one (or ``max_rounds`` rounds).
         """
-        first = view.allocator.assign(cost)
+        assignments = self._allocate(view, cost, list(range(len(cost))))
         if not getattr(view.allocator, "exclusive", True):
-            return first
-        placed = {assignment.robot for assignment in first}
-        left = [
-            row for row in range(len(cost)) if row not in placed and np.isfinite(cost[row]).any()
+            return assignments
+        lengths = np.array([f.size_cells for f in frontiers]) * view.spec.resolution
+        for _ in range(self.max_rounds - 1):
+            placed = {assignment.robot for assignment in assignments}
+            left = [
+                row
+                for row in range(len(cost))
+                if row not in placed and np.isfinite(cost[row]).any()
+            ]
+            if not left:
+                break
+            taken = sorted({assignment.target for assignment in assignments})
+            again = cost[left].copy()
+            again[:, taken] += self.gain_weight * self.claim_discount * lengths[taken]
+            assignments += self._allocate(view, again, left, cost)
+        return assignments
+
+    def _allocate(
+        self,
+        view: ExplorationView,
+        cost: np.ndarray,
+        rows: list[int],
+        reported: np.ndarray | None = None,
+    ) -> list[Assignment]:
+        """Run the allocator on ``cost ** assignment_exponent`` for robots ``rows`` of the view;
+        the assignments name view rows and carry ``reported`` (default ``cost``) entries."""
+        reported = cost if reported is None else reported
+        return [
+            Assignment(rows[a.robot], a.target, float(reported[rows[a.robot], a.target]))
+            for a in view.allocator.assign(cost**self.assignment_exponent)
         ]
-        if not left:
-            return first
-        taken = sorted({assignment.target for assignment in first})
-        again = cost[left].copy()
-        gains = np.array([frontiers[t].size_cells for t in taken]) * view.spec.resolution
-        again[:, taken] += self.gain_weight * self.claim_discount * gains
-        second = [
-            Assignment(left[a.robot], a.target, float(cost[left[a.robot], a.target]))
-            for a in view.allocator.assign(again)
-        ]
-        return first + second
 
     def _distance_matrix(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
         """(R, F) traversable distance (m) from each robot to each goal; inf if unreachable.
@@ -196,43 +227,65 @@ class FrontierStrategy:
                 current[robot_index] = nearest
         return current
 
+    def _claims(
+        self, view: ExplorationView, current: dict[int, int], distance: np.ndarray
+    ) -> dict[int, tuple[float, float]]:
+        """Robot index -> goal (m) of the robots whose goal claims its surroundings.
+
+        Only a coordinated (exclusive) allocator uses claims. A robot claims only while its
+        goal is on a frontier, and one place has one owner (:func:`exclusive_claims`).
+        """
+        if not getattr(view.allocator, "exclusive", True) or not current:
+            return {}
+        # a robot has a current frontier only while it has a goal
+        owners = [index for index in current if view.robots[index].goal is not None]
+        goals = [view.robots[index].goal for index in owners]
+        goals_xy = np.array([(goal.x, goal.y) for goal in goals if goal is not None])
+        to_go = np.array([distance[i, current[i]] for i in owners])
+        kept = exclusive_claims(goals_xy, to_go, self.claim_radius_m)
+        return {
+            owner: (float(x), float(y))
+            for owner, (x, y), keep in zip(owners, goals_xy, kept, strict=True)
+            if keep
+        }
+
     def _gains(
-        self, view: ExplorationView, frontiers: list[Frontier], points: np.ndarray
+        self,
+        view: ExplorationView,
+        frontiers: list[Frontier],
+        points: np.ndarray,
+        claims: dict[int, tuple[float, float]],
     ) -> np.ndarray:
-        """(R, F) information gain, m of frontier, discounted near other robots' goals."""
+        """(R, F) information gain, m of frontier, discounted near other robots' claims."""
         base = np.array([f.size_cells for f in frontiers], dtype=np.float64) * view.spec.resolution
         gains = np.tile(base, (len(view.robots), 1))
-        if not getattr(view.allocator, "exclusive", True):
-            return gains  # an uncoordinated baseline knows nothing of the other robots' goals
-        for index, robot in enumerate(view.robots):
-            if robot.goal is None:
-                continue
-            near = np.hypot(points[:, 0] - robot.goal.x, points[:, 1] - robot.goal.y)
+        for index, (goal_x, goal_y) in claims.items():
+            near = np.hypot(points[:, 0] - goal_x, points[:, 1] - goal_y)
             claimed = near <= self.claim_radius_m
             others = np.arange(len(view.robots)) != index
             gains[np.ix_(others, claimed)] *= 1.0 - self.claim_discount
         return gains
 
-    def _area_gains(self, view: ExplorationView, frontiers: list[Frontier]) -> np.ndarray:
+    def _area_gains(
+        self,
+        view: ExplorationView,
+        frontiers: list[Frontier],
+        claims: dict[int, tuple[float, float]],
+    ) -> np.ndarray:
         """(R, F) unknown area (m^2) around each frontier goal, less what lies around the
-        other robots' goals (for coordinated allocators)."""
+        other robots' claimed goals."""
         table = summed_area(view.occupancy < 0)
         half = max(1, round(self.area_radius_m / view.spec.resolution))
         goals_rc = np.array([f.goal_rc for f in frontiers])
         cell_area = view.spec.resolution**2
         area = window_counts(table, goals_rc, half).astype(np.float64) * cell_area
         gains = np.tile(area, (len(view.robots), 1))
-        if not getattr(view.allocator, "exclusive", True):
+        if not claims:
             return gains
-        claimed = [
-            (index, robot.goal) for index, robot in enumerate(view.robots) if robot.goal is not None
-        ]
-        if not claimed:
-            return gains
-        goal_xy = np.array([(goal.x, goal.y) for _, goal in claimed])
+        goal_xy = np.array(list(claims.values()))
         rows, cols = view.spec.world_to_cell(goal_xy[:, 0], goal_xy[:, 1])
         shared = overlap_counts(table, goals_rc, np.column_stack((rows, cols)), half) * cell_area
-        for column, (owner, _) in enumerate(claimed):
+        for column, owner in enumerate(claims):
             others = np.arange(len(view.robots)) != owner
             gains[others] -= shared[:, column]
         return np.maximum(gains, 0.0)

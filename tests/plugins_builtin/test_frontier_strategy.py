@@ -70,13 +70,21 @@ def test_a_robot_keeps_its_frontier_unless_another_is_clearly_better():
 
 def test_more_robots_than_frontiers_share_them_two_robots_at_most():
     occupancy = corridor(0, 140)  # only the right end is open
-    decision = FrontierStrategy({}).decide(
+    decision = FrontierStrategy({"max_rounds": 2}).decide(
         view_of(occupancy, [idle("a", 1.0), idle("b", 5.0), idle("c", 6.0)])
     )
     # the nearest robot takes it; of those left out, the next nearest follows it there
     assert set(decision.goals) == {"b", "c"}
     assert decision.goals["b"].distance_to(decision.goals["c"]) < 0.1
     assert set(decision.idle) == {"a"}
+
+
+def test_with_enough_rounds_no_robot_that_reaches_a_frontier_waits_idle():
+    occupancy = corridor(0, 140)
+    robots = [idle("a", 1.0), idle("b", 5.0), idle("c", 6.0)]
+    decision = FrontierStrategy({"max_rounds": 3}).decide(view_of(occupancy, robots))
+    assert set(decision.goals) == {"a", "b", "c"} and decision.idle == ()
+    assert max(goal.x for goal in decision.goals.values()) - 0.1 < decision.goals["a"].x
 
 
 def test_a_long_frontier_is_split_so_two_robots_take_two_parts_of_it():
@@ -156,7 +164,40 @@ def test_area_gain_is_discounted_where_another_robot_is_already_going():
     strategy = FrontierStrategy({"area_gain_weight": 0.6, "gain_weight": 0.0})
     view = view_of(occupancy, [going_left, idle("b", 4.6)])
     frontiers = detect_frontiers(view.occupancy, SPEC, view.costmap.passable(), min_cells=8)
-    gains = strategy._area_gains(view, frontiers)
     left = int(np.argmin([frontier.goal_xy[0] for frontier in frontiers]))
+    gains = strategy._area_gains(view, frontiers, {0: (3.0, 1.5)})
     assert gains[1, left] < 0.5 * gains[0, left]  # b sees little left where a is going
     assert strategy.decide(view).goals.get("b", Pose2D(0.0, 0.0)).x > 6.8
+
+
+def test_a_shared_place_is_claimed_by_the_robot_nearer_it_only():
+    # a and b both head for the left end (b was sent after a); if each discounted the other's
+    # goal both would leave it at the next decision and come back at the one after
+    occupancy = corridor(60, 140)
+    near = RobotSnapshot("a", Pose2D(3.6, 1.5, 0.0), Pose2D(3.0, 1.5, 0.0), False)
+    behind = RobotSnapshot("b", Pose2D(5.5, 1.5, 0.0), Pose2D(3.1, 1.5, 0.0), False)
+    lost = RobotSnapshot("c", Pose2D(5.0, 1.0, 0.0), Pose2D(5.0, 2.0, 0.0), False)
+    strategy = FrontierStrategy({})
+    view = view_of(occupancy, [behind, near, lost])
+    frontiers = detect_frontiers(view.occupancy, SPEC, view.costmap.passable(), min_cells=8)
+    current = strategy._current_frontiers(view.robots, frontiers)
+    distance = strategy._distance_matrix(view, frontiers)
+    assert set(current) == {0, 1}  # c's goal is on no frontier
+    assert strategy._claims(view, current, distance) == {1: (3.0, 1.5)}
+    left = int(np.argmin([frontier.goal_xy[0] for frontier in frontiers]))
+    points = np.array([frontier.goal_xy for frontier in frontiers])
+    gains = strategy._gains(view, frontiers, points, strategy._claims(view, current, distance))
+    assert gains[1, left] > gains[0, left]  # a keeps the whole gain of the place it owns
+
+
+def test_assignment_exponent_keeps_any_robot_from_a_far_goal_while_another_gets_a_near_one():
+    # minimum sum (1 + 8 = 9) leaves b a goal 8 away; the sum of squares (36 + 16 < 1 + 64)
+    # takes the balanced assignment, longest goal 6
+    cost = np.array([[1.0, 6.0], [4.0, 8.0]])
+    view = view_of(corridor(60, 140), [idle("a", 4.0), idle("b", 6.0)])
+    frontiers = detect_frontiers(view.occupancy, SPEC, view.costmap.passable(), min_cells=8)
+    by_sum = FrontierStrategy({"assignment_exponent": 1.0})._assign(view, cost, frontiers)
+    by_squares = FrontierStrategy({"assignment_exponent": 2.0})._assign(view, cost, frontiers)
+    assert {(a.robot, a.target) for a in by_sum} == {(0, 0), (1, 1)}
+    assert {(a.robot, a.target) for a in by_squares} == {(0, 1), (1, 0)}
+    assert {a.cost for a in by_squares} == {6.0, 4.0}  # reported in the strategy's units

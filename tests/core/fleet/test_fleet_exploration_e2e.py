@@ -115,6 +115,9 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
             "run.max_sim_time_s": 60.0,
             "plugins.frontier.min_frontier_cells": min_frontier_cells,
             "plugins.frontier.area_gain_weight": 0.0,
+            # and the robots' first choices of then: a plain-sum assignment without claims
+            "plugins.frontier.assignment_exponent": 1.0,
+            "plugins.frontier.claim_discount": 0.0,
         }
     )
     setup = build_exploration(config, plugins)
