@@ -68,9 +68,21 @@ def _imports_of(path: Path) -> set[str]:
 
 
 def test_builtin_plugins_never_import_each_other():
-    for path in (ROOT / "plugins_builtin").glob("*.py"):
-        imports = _imports_of(path)
-        assert not [name for name in imports if name.startswith("plugins_builtin")], path.name
+    """A plugin is a module or a package of ``plugins_builtin``; a package's modules may
+    import each other, never another plugin."""
+    base = ROOT / "plugins_builtin"
+    paths = sorted(base.rglob("*.py"))
+    assert any(len(path.relative_to(base).parts) > 1 for path in paths)  # packages are seen
+    for path in paths:
+        parts = path.relative_to(base).parts
+        own = "plugins_builtin." + (parts[0] if len(parts) > 1 else path.stem)
+        foreign = [
+            name
+            for name in _imports_of(path)
+            if name.startswith("plugins_builtin")
+            and not (name == own or name.startswith(own + "."))
+        ]
+        assert not foreign, (path.relative_to(ROOT).as_posix(), foreign)
 
 
 def test_importing_a_module_has_no_side_effects_on_stdout():

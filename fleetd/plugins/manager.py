@@ -47,7 +47,9 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_PLUGINS: tuple[str, ...] = (
     "plugins_builtin.astar",
+    "plugins_builtin.ompl_planner",
     "plugins_builtin.frontier",
+    "plugins_builtin.rrtstar",
     "plugins_builtin.logodds_merger",
     "plugins_builtin.overlap_merger",
     "plugins_builtin.hungarian",
