@@ -176,6 +176,11 @@ async def test_teleop_drives_the_selected_robot_forward_and_gives_it_back(live_d
     try:
         async with app.run_test(size=SIZE) as pilot:
             await _until(pilot, lambda: _header_sim_s(app), "a live header")
+            # a task left by another test could go to the chosen robot, which then refuses
+            # teleop (it is serving a task): clear the queue first
+            for task in await checker.call("task.list"):
+                if task["status"] in ("pending", "active"):
+                    await checker.call("task.cancel", id=task["id"])
             free = [r for r in await checker.call("robots.list") if r["task"] is None]
             index = int(free[-1]["name"].removeprefix("bot"))
             name = free[-1]["name"]
