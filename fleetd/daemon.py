@@ -28,7 +28,7 @@ import numpy as np
 
 from fleetd.api.protocol import PROTOCOL_VERSION
 from fleetd.api.socket_path import socket_path
-from fleetd.api.views import path_points, robot_view, task_view
+from fleetd.api.views import exploration_state, path_points, robot_view, task_view
 from fleetd.assembly import build_exploration, build_task_service
 from fleetd.core.tasks.model import TaskStatus
 from fleetd.daemon_methods import ControlMethods, reload_and_log
@@ -256,20 +256,13 @@ class FleetDaemon:
 
     def _status(self, mission: Any, counts: dict[TaskStatus, int]) -> dict[str, Any]:
         assert self.service is not None
-        exploration = (
-            "complete"
-            if mission.exploration_complete
-            else "paused"
-            if mission.exploration_paused
-            else "running"
-        )
         online = sum(robot["online"] for robot in self.snapshot.robots)
         return {
             "protocol": PROTOCOL_VERSION,
             "sim_time_s": round(mission.backend.time_s, 3),
             "real_time_factor": self.real_time_factor(),
             "phase": mission.phase.value,
-            "exploration": exploration,
+            "exploration": exploration_state(mission),
             "coverage": round(mission.coverage.latest, 5),
             "robots": len(mission.agents),
             "robots_online": online,

@@ -23,7 +23,7 @@ from fleetd.api.protocol import (
     require_number,
     require_str,
 )
-from fleetd.api.views import task_view
+from fleetd.api.views import exploration_state, task_view
 from fleetd.config import ConfigError
 from fleetd.core.fleet.operator import FleetOperator
 from fleetd.core.tasks.model import TaskError, TaskStatus
@@ -202,27 +202,21 @@ class ControlMethods:
         async with self.daemon.fleet_lock:
             self._operator.restart_exploration()
             await self.daemon.publish()
-        return {"exploration": self._exploration_state()}
+        return {"exploration": exploration_state(self._service.mission)}
 
     async def exploration_pause(self, params: dict[str, Any]) -> dict[str, str]:
         reject_unknown(params, ())
         async with self.daemon.fleet_lock:
             self._operator.pause_exploration()
             await self.daemon.publish()
-        return {"exploration": self._exploration_state()}
+        return {"exploration": exploration_state(self._service.mission)}
 
     async def exploration_resume(self, params: dict[str, Any]) -> dict[str, str]:
         reject_unknown(params, ())
         async with self.daemon.fleet_lock:
             self._operator.resume_exploration()
             await self.daemon.publish()
-        return {"exploration": self._exploration_state()}
-
-    def _exploration_state(self) -> str:
-        mission = self._service.mission
-        if mission.exploration_complete:
-            return "complete"
-        return "paused" if mission.exploration_paused else "running"
+        return {"exploration": exploration_state(self._service.mission)}
 
     # -- teleop and faults ------------------------------------------------------------------
 

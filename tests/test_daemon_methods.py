@@ -253,9 +253,8 @@ async def test_config_reload_swaps_plugins_refuses_bad_configs_and_follows_sighu
 
     async def reloaded():
         selected = (await client.call("status"))["selected"]
-        return selected["smoother"] == "" and selected["allocator"] == "hungarian" and (
-            selected["merger"] == "overlap"
-        )
+        wanted = {"smoother": "", "allocator": "hungarian", "merger": "overlap"}
+        return all(selected[role] == name for role, name in wanted.items())
 
     await wait_for(reloaded, 10.0)
     # the fleet goes on with the new merger: the map keeps being merged, nothing crashed

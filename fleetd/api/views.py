@@ -38,6 +38,13 @@ def robot_view(agent: RobotAgent, mission: FleetMission) -> dict[str, Any]:
     }
 
 
+def exploration_state(mission: FleetMission) -> str:
+    """``complete``, ``paused`` or ``running``: the ``exploration`` of ``status``."""
+    if mission.exploration_complete:
+        return "complete"
+    return "paused" if mission.exploration_paused else "running"
+
+
 def path_points(path_xy: np.ndarray, limit: int = PATH_POINTS) -> list[list[float]]:
     """At most ``limit`` points of an ``(N, 2)`` path, evenly picked, ends kept, in cm steps."""
     if len(path_xy) == 0:
