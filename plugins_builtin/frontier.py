@@ -43,7 +43,7 @@ from fleetd.core.allocation.protocol import Assignment
 from fleetd.core.exploration.claims import exclusive_claims
 from fleetd.core.exploration.frontiers import Frontier, detect_frontiers
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
-from fleetd.core.exploration.unknown_area import overlap_counts, summed_area, window_counts
+from fleetd.core.exploration.unknown_area import claimed_area_gains
 from fleetd.core.geometry import Pose2D
 from fleetd.core.planning.coarse_distance import distance_matrix
 from fleetd.plugins import hookimpl
@@ -274,21 +274,19 @@ class FrontierStrategy:
     ) -> np.ndarray:
         """(R, F) unknown area (m^2) around each frontier goal, less what lies around the
         other robots' claimed goals."""
-        table = summed_area(view.occupancy < 0)
-        half = max(1, round(self.area_radius_m / view.spec.resolution))
         goals_rc = np.array([f.goal_rc for f in frontiers])
-        cell_area = view.spec.resolution**2
-        area = window_counts(table, goals_rc, half).astype(np.float64) * cell_area
-        gains = np.tile(area, (len(view.robots), 1))
-        if not claims:
-            return gains
-        goal_xy = np.array(list(claims.values()))
-        rows, cols = view.spec.world_to_cell(goal_xy[:, 0], goal_xy[:, 1])
-        shared = overlap_counts(table, goals_rc, np.column_stack((rows, cols)), half) * cell_area
-        for column, owner in enumerate(claims):
-            others = np.arange(len(view.robots)) != owner
-            gains[others] -= shared[:, column]
-        return np.maximum(gains, 0.0)
+        claimed_rc = {
+            owner: tuple(int(v) for v in view.spec.world_to_cell(x, y))
+            for owner, (x, y) in claims.items()
+        }
+        return claimed_area_gains(
+            view.occupancy < 0,
+            view.spec.resolution,
+            goals_rc,
+            self.area_radius_m,
+            len(view.robots),
+            claimed_rc,
+        )
 
 
 def _goal_pose(frontier: Frontier) -> Pose2D:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.allocation.protocol import Assignment
-from fleetd.core.exploration.unknown_area import overlap_counts, summed_area, window_counts
+from fleetd.core.exploration.unknown_area import claimed_area_gains
 from fleetd.core.geometry import Pose2D
 
 if TYPE_CHECKING:
@@ -69,21 +69,15 @@ def unknown_area_gains(view: ExplorationView, goals_rc: np.ndarray, radius_m: fl
     radius_m : float
         Half-side of the window, m.
     """
-    half = max(1, round(radius_m / view.spec.resolution))
-    table = summed_area(view.occupancy < 0)
-    cell_area = view.spec.resolution**2
-    area = window_counts(table, goals_rc, half).astype(np.float64) * cell_area
-    gains = np.tile(area, (len(view.robots), 1))
-    owners = [i for i, robot in enumerate(view.robots) if robot.goal is not None]
-    if not owners or not getattr(view.allocator, "exclusive", True):
-        return gains
-    goals_xy = np.array([(g.x, g.y) for i in owners if (g := view.robots[i].goal) is not None])
-    rows, cols = view.spec.world_to_cell(goals_xy[:, 0], goals_xy[:, 1])
-    shared = overlap_counts(table, goals_rc, np.column_stack((rows, cols)), half) * cell_area
-    for column, owner in enumerate(owners):
-        others = np.arange(len(view.robots)) != owner
-        gains[others] -= shared[:, column]
-    return np.maximum(gains, 0.0)
+    claims: dict[int, tuple[int, int]] = {}
+    if getattr(view.allocator, "exclusive", True):
+        for index, robot in enumerate(view.robots):
+            if robot.goal is not None:
+                row, col = view.spec.world_to_cell(robot.goal.x, robot.goal.y)
+                claims[index] = (int(row), int(col))
+    return claimed_area_gains(
+        view.occupancy < 0, view.spec.resolution, goals_rc, radius_m, len(view.robots), claims
+    )
 
 
 def assign_targets(

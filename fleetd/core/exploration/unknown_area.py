@@ -38,3 +38,49 @@ def overlap_counts(
     row1 = np.minimum(a[..., 0], b[..., 0]) + half + 1
     col1 = np.minimum(a[..., 1], b[..., 1]) + half + 1
     return _box(table, row0, col0, row1, col1)
+
+
+def claimed_area_gains(
+    unknown_mask: np.ndarray,
+    resolution: float,
+    goals_rc: np.ndarray,
+    radius_m: float,
+    robots: int,
+    claims: dict[int, tuple[int, int]],
+) -> np.ndarray:
+    """Unknown area around each goal for each robot, less what another robot has claimed.
+
+    Parameters
+    ----------
+    unknown_mask : (H, W) bool
+        Unknown cells.
+    resolution : float
+        Cell edge, m/cell.
+    goals_rc : (G, 2) int
+        Goal cells.
+    radius_m : float
+        Half-side of the square window, m.
+    robots : int
+        Number of robots (rows of the result).
+    claims : dict of int to (int, int)
+        Robot row -> the cell of the goal it claims; the area a goal shares with that window
+        is taken off the goal's gain for every other robot.
+
+    Returns
+    -------
+    (robots, G) float64
+        Gains, m^2, never negative.
+    """
+    table = summed_area(unknown_mask)
+    half = max(1, round(radius_m / resolution))
+    cell_area = resolution**2
+    area = window_counts(table, goals_rc, half).astype(np.float64) * cell_area
+    gains = np.tile(area, (robots, 1))
+    if not claims:
+        return gains
+    claimed_rc = np.array(list(claims.values()), dtype=np.int64).reshape(-1, 2)
+    shared = overlap_counts(table, goals_rc, claimed_rc, half) * cell_area
+    for column, owner in enumerate(claims):
+        others = np.arange(robots) != owner
+        gains[others] -= shared[:, column]
+    return np.maximum(gains, 0.0)
