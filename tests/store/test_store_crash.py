@@ -37,7 +37,9 @@ def _run_until_killed(path: Path, seed: int, bots: list[str], rng: random.Random
     worker.send_signal(signal.SIGKILL)
     output, errors = worker.communicate(timeout=30)
     assert worker.returncode == -signal.SIGKILL, errors
-    return output.splitlines()
+    # a line the kill cut short was never acknowledged: only whole lines count
+    complete, _, _ = output.rpartition("\n")
+    return complete.splitlines()
 
 
 def _check_raw_state(path: Path, submitted: dict[int, str], ended: set[int]) -> None:
