@@ -50,6 +50,10 @@ def claimed_area_gains(
 ) -> np.ndarray:
     """Unknown area around each goal for each robot, less what another robot has claimed.
 
+    Space beyond the grid's edge is unknown too: a grid grows only as far as its robots have
+    seen, and a window clipped to it would price a goal at the edge of the explored space (the
+    end of a corridor, the way out to the rest of the building) below one in a corner.
+
     Parameters
     ----------
     unknown_mask : (H, W) bool
@@ -71,14 +75,15 @@ def claimed_area_gains(
     (robots, G) float64
         Gains, m^2, never negative.
     """
-    table = summed_area(unknown_mask)
     half = max(1, round(radius_m / resolution))
+    table = summed_area(np.pad(unknown_mask, half, constant_values=True))
+    goals_rc = np.asarray(goals_rc, dtype=np.int64).reshape(-1, 2) + half
     cell_area = resolution**2
     area = window_counts(table, goals_rc, half).astype(np.float64) * cell_area
     gains = np.tile(area, (robots, 1))
     if not claims:
         return gains
-    claimed_rc = np.array(list(claims.values()), dtype=np.int64).reshape(-1, 2)
+    claimed_rc = np.array(list(claims.values()), dtype=np.int64).reshape(-1, 2) + half
     shared = overlap_counts(table, goals_rc, claimed_rc, half) * cell_area
     for column, owner in enumerate(claims):
         others = np.arange(robots) != owner

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from fleetd.core.exploration.unknown_area import overlap_counts, summed_area, window_counts
+from fleetd.core.exploration.unknown_area import (
+    claimed_area_gains,
+    overlap_counts,
+    summed_area,
+    window_counts,
+)
 
 
 def _brute_window(mask, row, col, half):
@@ -28,3 +33,17 @@ def test_window_and_overlap_counts_match_brute_force_at_edges_too():
             window = np.zeros_like(mask)
             window[max(r2 - half, 0) : r2 + half + 1, max(c2 - half, 0) : c2 + half + 1] = True
             assert shared[i, j] == int((mask & both & window).sum())
+
+
+def test_space_beyond_the_grid_counts_as_unknown():
+    # a fully known 20 x 20 grid at 0.1 m: a goal in the corner sees 16 of its 25 window cells
+    # outside the grid, a goal in the middle sees none; the map has not grown that far yet
+    known = np.zeros((20, 20), dtype=bool)
+    goals = np.array([[0, 0], [10, 10], [19, 10]])
+    gains = claimed_area_gains(known, 0.1, goals, 0.2, robots=2, claims={})
+    assert gains.shape == (2, 3)
+    assert np.allclose(gains[0], [0.16, 0.0, 0.10])
+    # a claim on the corner takes the shared outside area off the other robot's gain only
+    claimed = claimed_area_gains(known, 0.1, goals, 0.2, robots=2, claims={1: (0, 1)})
+    assert np.allclose(claimed[1], gains[1])
+    assert claimed[0, 0] < gains[0, 0]
