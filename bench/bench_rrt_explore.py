@@ -2,8 +2,8 @@
 
 Run from the repository root::
 
-    python bench/bench_rrt_explore.py [--seeds 3] [--robots 1 4] [--size 15] [--jobs 1]
-                                      [--out rrt_results.json]
+    python bench/bench_rrt_explore.py [--seeds 3] [--robots 1 4] [--world office] [--size 0]
+                                      [--jobs 1] [--out rrt_results.json]
 
 Every run is :func:`bench_explore.run_one` (the real pipeline, close starts, ``hungarian``,
 ``world.seed = sim.seed = seed``, ``sim.execution = "inline"``) with ``exploration.strategy``
@@ -164,7 +164,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3, help="number of seeds (0 .. seeds-1)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--robots", type=int, nargs="+", default=[1, 4])
-    parser.add_argument("--size", type=float, default=15.0, help="world side, m")
+    parser.add_argument(
+        "--size", type=float, default=0.0, help="world side, m (0: the world's default size)"
+    )
     parser.add_argument("--world", default="office")
     parser.add_argument("--allocator", default="hungarian")
     parser.add_argument("--max-sim-time", type=float, default=3000.0, help="per run, sim s")
@@ -189,8 +191,9 @@ def main() -> None:
         for count in robots
         for strategy in STRATEGIES
     ]
+    size = f"{args.size:g} m" if args.size else "(its default size)"
     print(
-        f"{len(specs)} runs: {args.world} {args.size:g} m, seeds {args.first_seed}.."
+        f"{len(specs)} runs: {args.world} {size}, seeds {args.first_seed}.."
         f"{args.first_seed + args.seeds - 1}, robots {robots}, {' vs '.join(STRATEGIES)}; "
         f"jobs {args.jobs}",
         flush=True,
