@@ -104,7 +104,8 @@ def format_summary(summary: ExplorationSummary, out_dir: Path) -> str:
             f"(wall {summary.wall_time_s:.1f} s, x{summary.real_time_factor:.1f} real time)",
             f"  path length     {lengths} m",
             f"  collisions      {summary.collisions}",
-            f"  goals           {summary.goals_assigned} assigned, {summary.goals_failed} failed",
+            f"  goals           {summary.goals_assigned} assigned: {summary.goals_reached} "
+            f"reached, {summary.goals_replaced} replaced, {summary.goals_failed} failed",
             *localization,
             f"  outputs         {out_dir}/map.yaml, map.pgm, coverage.csv, summary.json",
         ]

@@ -99,11 +99,17 @@ class MissionSettings:
 
 @dataclass(slots=True)
 class MissionStats:
-    """Counters the summary reports."""
+    """Counters the summary reports.
+
+    An exploration goal ends reached, failed or replaced: a later decision gave the robot
+    another goal, or left it idle, before the robot got there (frontier goals usually end so,
+    as the frontier recedes while the robot drives to it).
+    """
 
     goals_assigned: int = 0
     goals_reached: int = 0
     goals_failed: int = 0
+    goals_replaced: int = 0
     decisions: int = 0
     map_updates: int = 0
     failure_codes: dict[str, int] = field(default_factory=dict)
@@ -313,6 +319,8 @@ class FleetMission:
             if not agent.merged:
                 logger.info("%s: map merged at sim time %.1f s", agent.name, now)
                 agent.adopt_shared_frame(frame, now)
+                if self.goals[agent.name] is not None:
+                    self.stats.goals_replaced += 1  # a goal in its own map's frame
                 self.goals[agent.name] = None
             else:
                 agent.frame_in_shared = frame
@@ -427,11 +435,14 @@ class FleetMission:
             if self.traffic.is_yielding(name):
                 continue
             agent = agents[name]
+            if self.goals.get(name) is not None:
+                self.stats.goals_replaced += 1
             agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:
             if self.goals.get(name) is not None and not self.traffic.is_yielding(name):
+                self.stats.goals_replaced += 1
                 agents[name].navigator.cancel(now, "no frontier left for this robot")
                 agents[name].navigator.status = NavStatus.IDLE
                 self.goals[name] = None

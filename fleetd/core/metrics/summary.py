@@ -55,6 +55,8 @@ class ExplorationSummary:
     complete : bool
         True when exploration ended because no reachable frontier was left (or the coverage
         target was met), False when it ran out of time.
+    goals_assigned, goals_reached, goals_replaced, goals_failed : int
+        Goals given to the robots, and how they ended (see ``MissionStats``).
     """
 
     coverage: float
@@ -80,6 +82,7 @@ class ExplorationSummary:
     robots: int
     goals_assigned: int
     goals_reached: int
+    goals_replaced: int
     goals_failed: int
     goal_failures: dict[str, int]
 
@@ -125,6 +128,7 @@ def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
         robots=len(mission.agents),
         goals_assigned=stats.goals_assigned,
         goals_reached=stats.goals_reached,
+        goals_replaced=stats.goals_replaced,
         goals_failed=stats.goals_failed,
         goal_failures=dict(stats.failure_codes),
     )

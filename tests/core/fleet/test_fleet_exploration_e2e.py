@@ -91,6 +91,11 @@ def test_three_robots_share_the_work_without_colliding(plugins):
         assert summary.overlap_rate < 1.5
         assert all(length > 3.0 for length in summary.path_length_m)
         assert set(mission.merged.frames) == {"bot0", "bot1", "bot2"}
+        # every goal given ended reached, replaced or failed, or is still being driven to
+        driving = sum(goal is not None for goal in mission.goals.values())
+        ended = summary.goals_reached + summary.goals_replaced + summary.goals_failed
+        assert ended + driving == summary.goals_assigned
+        assert summary.goals_replaced > 0  # frontiers recede while the robots drive to them
     finally:
         setup.close()
 
