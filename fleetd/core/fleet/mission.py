@@ -102,8 +102,8 @@ class MissionStats:
     """Counters the summary reports.
 
     An exploration goal ends reached, failed or replaced: a later decision gave the robot
-    another goal, or left it idle, before the robot got there (frontier goals usually end so,
-    as the frontier recedes while the robot drives to it).
+    another goal, or left it idle, or a task took the robot, before it got there (frontier
+    goals usually end so, as the frontier recedes while the robot drives to it).
     """
 
     goals_assigned: int = 0
@@ -253,6 +253,8 @@ class FleetMission:
 
     def release(self, bot: str) -> None:
         """Drop a robot's exploration goal and return trip (it was given other work)."""
+        if self.goals.get(bot) is not None and bot not in self._returning:
+            self.stats.goals_replaced += 1
         self.goals[bot] = None
         self._returning.discard(bot)
 
