@@ -253,10 +253,14 @@ class FleetMission:
 
     def release(self, bot: str) -> None:
         """Drop a robot's exploration goal and return trip (it was given other work)."""
+        self._drop_goal(bot)
+        self._returning.discard(bot)
+
+    def _drop_goal(self, bot: str) -> None:
+        """Forget a robot's goal; an exploration goal that had not ended counts as replaced."""
         if self.goals.get(bot) is not None and bot not in self._returning:
             self.stats.goals_replaced += 1
         self.goals[bot] = None
-        self._returning.discard(bot)
 
     def agent(self, bot: str) -> RobotAgent:
         """The robot named ``bot``; ValueError naming the fleet when there is none."""
@@ -321,9 +325,7 @@ class FleetMission:
             if not agent.merged:
                 logger.info("%s: map merged at sim time %.1f s", agent.name, now)
                 agent.adopt_shared_frame(frame, now)
-                if self.goals[agent.name] is not None:
-                    self.stats.goals_replaced += 1  # a goal in its own map's frame
-                self.goals[agent.name] = None
+                self._drop_goal(agent.name)  # a goal in its own map's frame
             else:
                 agent.frame_in_shared = frame
         self.static_costmap.update_from_map(self.merged.occupancy(), self.merged.spec)
@@ -437,17 +439,15 @@ class FleetMission:
             if self.traffic.is_yielding(name):
                 continue
             agent = agents[name]
-            if self.goals.get(name) is not None:
-                self.stats.goals_replaced += 1
+            self._drop_goal(name)
             agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:
             if self.goals.get(name) is not None and not self.traffic.is_yielding(name):
-                self.stats.goals_replaced += 1
                 agents[name].navigator.cancel(now, "no frontier left for this robot")
                 agents[name].navigator.status = NavStatus.IDLE
-                self.goals[name] = None
+                self._drop_goal(name)
         return decision
 
     def _finish_exploration(self, now: float) -> None:
