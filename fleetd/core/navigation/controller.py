@@ -196,7 +196,7 @@ class RegulatedPurePursuit:
         if abs(angular) > settings.max_angular_radps:
             scale = settings.max_angular_radps / abs(angular)
             linear, angular = linear * scale, angular * scale
-        if self._arc_collides(pose, linear, angular, costmap):
+        if self._arc_collides(pose, linear, angular, costmap, remaining):
             # pure pursuit cuts corners: turn towards the carrot in place, or replan if aligned
             if abs(bearing) < _ALIGNED_RAD:
                 return self._stop(FollowStatus.BLOCKED, remaining)
@@ -236,16 +236,21 @@ class RegulatedPurePursuit:
         inside = costmap.spec.contains(rows, cols)
         return costmap.cost[rows[inside], cols[inside]]
 
-    def _arc_collides(self, pose: Pose2D, linear: float, angular: float, costmap: Costmap) -> bool:
+    def _arc_collides(
+        self, pose: Pose2D, linear: float, angular: float, costmap: Costmap, remaining_m: float
+    ) -> bool:
         """Nav2 RPP's collision check: would driving the command for ``collision_check_time_s``
         (and at least ``_MIN_CHECK_M`` of travel) bring the robot's centre into collision?
 
-        From free space, any inscribed or lethal cell on the arc is a collision. A robot already
-        in inscribed cost may only take an arc that leads out of it without touching a lethal
-        cell, so it never slides along a wall."""
+        The check stops at the path's end (``remaining_m`` ahead): the robot stops there, so a
+        wall just beyond a goal must not block the approach to it. From free space, any
+        inscribed or lethal cell on the arc is a collision. A robot already in inscribed cost
+        may only take an arc that leads out of it without touching a lethal cell, so it never
+        slides along a wall."""
         if abs(linear) < 1e-4:
             return False
         travel = max(abs(linear) * self.settings.collision_check_time_s, _MIN_CHECK_M)
+        travel = min(travel, max(remaining_m, costmap.spec.resolution))
         steps = max(2, int(np.ceil(travel / (0.5 * costmap.spec.resolution))))
         arc = np.linspace(0.0, travel, steps + 1)[1:] * np.sign(linear)
         if abs(angular) < 1e-6:

@@ -83,6 +83,23 @@ def test_goal_inside_a_wall_fails_at_once_with_goal_occupied(world_and_costmap):
         assert sim.time_s < 1.0
 
 
+def test_goal_near_a_wall_ahead_is_reached(world_and_costmap):
+    # 0.2 m from the wall's face: the goal cell is passable, but the arc the controller checks
+    # (at least 0.3 m ahead) runs into the wall's inscribed cost before the robot arrives
+    world, costmap = world_and_costmap
+    goal = Pose2D(-0.3, 1.0, 0.0)
+    row, col = costmap.spec.world_to_cell(goal.x, goal.y)
+    assert costmap.cost[row, col] < 253
+    with PyBulletSim(world) as sim:
+        sim.add_robot("bot0", Pose2D(-2.3, 1.0, 0.0))
+        navigator = Navigator(AStarPlanner({}))
+        status = drive(sim, navigator, costmap, goal, limit_s=40.0)
+        assert status is NavStatus.SUCCEEDED, navigator.last_result
+        assert sim.true_pose("bot0").distance_to(goal) <= 0.2
+        assert sim.collision_count() == 0
+        assert navigator.recoveries_total == 0
+
+
 def _walled_in(world: OccupancyMap) -> OccupancyMap:
     """The two rooms with a block the robot's map lacks, across its way to x = -0.5 m."""
     blocked = np.array(world.occupancy)
