@@ -126,6 +126,7 @@ class RobotAgent:
         if self.known_start and self.frame_in_shared is None:
             self.frame_in_shared = self.start_in_world
         self.navigator.clear_obstacles = self.costmap.clear_obstacles
+        self.navigator.map_costmap = lambda: self.static_costmap
 
     @property
     def shared_pose(self) -> Pose2D | None:

@@ -100,9 +100,18 @@ def outcome_of(
     result: NavResult,
     now_s: float,
     path_now_m: float,
+    *,
+    goal_free_on_map: bool = False,
 ) -> TaskOutcome:
-    """The outcome of a task whose navigation goal finished with ``result``."""
-    retryable = result.status is NavStatus.FAILED and result.error_code not in _UNFIXABLE
+    """The outcome of a task whose navigation goal finished with ``result``.
+
+    A goal that failed as occupied is retried when ``goal_free_on_map``: what stood on it (a
+    robot, a moving obstacle) is not in the map and may be gone for the next attempt.
+    """
+    unfixable = result.error_code in _UNFIXABLE and not (
+        goal_free_on_map and result.error_code == PlanStatus.GOAL_OCCUPIED
+    )
+    retryable = result.status is NavStatus.FAILED and not unfixable
     return TaskOutcome(
         task_id=task.task_id,
         bot=bot,
@@ -237,7 +246,14 @@ class TaskBoard:
         task = self.active.pop(agent.name, None)
         if task is None:
             return False
-        outcome = outcome_of(agent.name, task, result, now_s, agent.path_length_m)
+        outcome = outcome_of(
+            agent.name,
+            task,
+            result,
+            now_s,
+            agent.path_length_m,
+            goal_free_on_map=agent.navigator.goal_free_on_map(),
+        )
         self._outcomes.append(outcome)
         agent.navigator.status = NavStatus.IDLE
         logger.info("%s: task %d %s", agent.name, task.task_id, outcome.status.value)

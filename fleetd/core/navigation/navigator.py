@@ -28,7 +28,8 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
-# Planning failures that no retry can fix: the goal itself is wrong.
+# Planning failures that no retry can fix: the goal itself is wrong (an occupied goal only when
+# the map itself has no room there, see Navigator.map_costmap).
 _FATAL_PLAN_CODES = frozenset({PlanStatus.GOAL_OUTSIDE_MAP, PlanStatus.GOAL_OCCUPIED})
 
 
@@ -120,6 +121,11 @@ class Navigator:
         self.last_smoothing: SmoothResult | None = None
         self.clear_obstacles: Callable[[], None] | None = None
         """Called by the ``CLEAR_COSTMAP`` recovery: drop the robot's obstacle marks."""
+        self.map_costmap: Callable[[], Costmap | None] | None = None
+        """The costmap of the map alone (no LiDAR marks, no other robots). A goal blocked on
+        the full costmap but free on this one is blocked by something that may move: a goal
+        given recoveries retries planning, with the recoveries, instead of failing at once.
+        None: every blocked goal fails at once."""
         self.goal_options = GoalOptions()
         """The options the current (or last) goal was started with."""
         self.status = NavStatus.IDLE
@@ -147,6 +153,7 @@ class Navigator:
         self._next_recovery = 0
         self._running: RunningRecovery | None = None
         self._held_since_s: float | None = None
+        self._waits_for_goal = False
 
     # -- goal lifecycle -------------------------------------------------------------------------
 
@@ -169,6 +176,7 @@ class Navigator:
             self._relax_radius_m = self.goal_options.relax_radius_m
         if self.goal_options.max_recoveries is not None:
             self._recoveries_left = self.goal_options.max_recoveries
+        self._waits_for_goal = self._recoveries_left > 0
 
     def use_planner(self, planner: Planner) -> None:
         """Plan with ``planner`` from now on; an active goal is replanned at the next cycle."""
@@ -278,7 +286,7 @@ class Navigator:
             return True
         self._plan_failures += 1
         self.controller.clear()
-        if result.status in _FATAL_PLAN_CODES:
+        if result.status in _FATAL_PLAN_CODES and not self._blocked_off_map(result.status):
             self._finish(
                 NavStatus.FAILED, int(result.status), result.status.name, result.message, now_s
             )
@@ -295,6 +303,23 @@ class Navigator:
             self._backup_until_s = now_s + self.settings.backup_duration_s
         self._replan_requested = True
         return False
+
+    def goal_free_on_map(self) -> bool:
+        """Whether the goal (or a cell within its relax radius) is free on :attr:`map_costmap`.
+
+        False without a map costmap or a goal."""
+        costmap = None if self.map_costmap is None else self.map_costmap()
+        if costmap is None or self.goal is None:
+            return False
+        return nearest_passable(costmap, self.goal, self._relax_radius_m) is not None
+
+    def _blocked_off_map(self, status: PlanStatus) -> bool:
+        """A goal the planner found occupied, though the map has room there: a robot or an
+        obstacle the map does not hold stands on it, and may move. Only goals given recoveries
+        wait for that; the others (frontiers, give-way spots) fail at once and are replaced."""
+        return (
+            status is PlanStatus.GOAL_OCCUPIED and self._waits_for_goal and self.goal_free_on_map()
+        )
 
     def _recover_or_fail(
         self, now_s: float, pose: Pose2D, code: int, name: str, message: str

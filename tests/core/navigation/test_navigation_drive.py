@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,7 @@ from fleetd.core.costmap.inflation_layer import InflationLayer
 from fleetd.core.costmap.layered import LayeredCostmap
 from fleetd.core.geometry import Pose2D, wrap_angle
 from fleetd.core.grid import GridSpec
-from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
+from fleetd.core.navigation.navigator import GoalOptions, Navigator, NavigatorSettings
 from fleetd.core.navigation.recovery import RecoveryKind, RecoverySettings
 from fleetd.core.navigation.result import FollowErrorCode, NavStatus
 from fleetd.core.planning.result import PlanStatus
@@ -98,6 +100,52 @@ def test_goal_near_a_wall_ahead_is_reached(world_and_costmap):
         assert sim.true_pose("bot0").distance_to(goal) <= 0.2
         assert sim.collision_count() == 0
         assert navigator.recoveries_total == 0
+
+
+def _with_blob(costmap, x: float, y: float, radius_m: float):
+    """The costmap with a lethal disc at (x, y): something the map does not hold."""
+    rows, cols = np.indices(costmap.cost.shape)
+    centre_x, centre_y = costmap.spec.cell_to_world(rows, cols)
+    cost = costmap.cost.copy()
+    cost[np.hypot(centre_x - x, centre_y - y) <= radius_m] = 254
+    return dataclasses.replace(costmap, cost=cost)
+
+
+@pytest.mark.parametrize(
+    ("map_known", "max_recoveries"),
+    [(True, None), (False, None), (True, 0)],
+    ids=["waits", "no-map", "no-recoveries"],
+)
+def test_goal_occupied_by_what_the_map_lacks_is_retried(
+    world_and_costmap, map_known, max_recoveries
+):
+    # an obstacle stands on the goal for the first 6 s; the map has room there
+    world, costmap = world_and_costmap
+    goal = Pose2D(1.5, 1.0, 0.0)
+    blocked = _with_blob(costmap, goal.x, goal.y, 0.35)
+    with PyBulletSim(world) as sim:
+        sim.add_robot("bot0", Pose2D(-2.3, -1.0, 0.0))
+        navigator = Navigator(AStarPlanner({}))
+        if map_known:
+            navigator.map_costmap = lambda: costmap
+        options = GoalOptions(max_recoveries=max_recoveries)
+        navigator.start(goal, sim.time_s, sim.true_pose("bot0"), options)
+        while navigator.active and sim.time_s < 60.0:
+            now = sim.time_s
+            current = blocked if now < 6.0 else costmap
+            linear, angular = navigator.update(now, sim.true_pose("bot0"), current, CONTROL_DT)
+            sim.command_velocity("bot0", linear, angular)
+            sim.step(CONTROL_DT)
+        assert navigator.goal_free_on_map() is map_known
+        if map_known and max_recoveries is None:
+            assert navigator.status is NavStatus.SUCCEEDED, navigator.last_result
+            assert sim.true_pose("bot0").distance_to(goal) <= 0.2
+        else:
+            # nothing tells a wall from a passing obstacle, or the goal (a frontier's) is
+            # not worth waiting for: it fails at once, as before
+            assert navigator.status is NavStatus.FAILED
+            assert navigator.last_result.error_code == PlanStatus.GOAL_OCCUPIED
+            assert sim.time_s < 1.0
 
 
 def _walled_in(world: OccupancyMap) -> OccupancyMap:
