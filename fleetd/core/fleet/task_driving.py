@@ -252,7 +252,8 @@ class TaskBoard:
             result,
             now_s,
             agent.path_length_m,
-            goal_free_on_map=agent.navigator.goal_free_on_map(),
+            goal_free_on_map=result.error_code == PlanStatus.GOAL_OCCUPIED
+            and agent.navigator.goal_free_on_map(),
         )
         self._outcomes.append(outcome)
         agent.navigator.status = NavStatus.IDLE

@@ -153,7 +153,6 @@ class Navigator:
         self._next_recovery = 0
         self._running: RunningRecovery | None = None
         self._held_since_s: float | None = None
-        self._waits_for_goal = False
 
     # -- goal lifecycle -------------------------------------------------------------------------
 
@@ -176,7 +175,6 @@ class Navigator:
             self._relax_radius_m = self.goal_options.relax_radius_m
         if self.goal_options.max_recoveries is not None:
             self._recoveries_left = self.goal_options.max_recoveries
-        self._waits_for_goal = self._recoveries_left > 0
 
     def use_planner(self, planner: Planner) -> None:
         """Plan with ``planner`` from now on; an active goal is replanned at the next cycle."""
@@ -317,9 +315,12 @@ class Navigator:
         """A goal the planner found occupied, though the map has room there: a robot or an
         obstacle the map does not hold stands on it, and may move. Only goals given recoveries
         wait for that; the others (frontiers, give-way spots) fail at once and are replaced."""
-        return (
-            status is PlanStatus.GOAL_OCCUPIED and self._waits_for_goal and self.goal_free_on_map()
-        )
+        if status is not PlanStatus.GOAL_OCCUPIED:
+            return False
+        budget = self.goal_options.max_recoveries
+        if budget is None:
+            budget = self.settings.recovery.max_recoveries
+        return budget > 0 and self.goal_free_on_map()
 
     def _recover_or_fail(
         self, now_s: float, pose: Pose2D, code: int, name: str, message: str
