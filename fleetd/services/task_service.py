@@ -257,8 +257,10 @@ class TaskService:
         if not outcome.retryable:
             await self.store.finish(outcome.task_id, TaskStatus.FAILED, **common)
             return
-        robot.failures_in_a_row += 1
-        self._failed_by.setdefault(outcome.task_id, set()).add(outcome.bot)
+        if outcome.robot_at_fault:
+            # a robot that failed a task is not given it again, nor many tasks in a row
+            robot.failures_in_a_row += 1
+            self._failed_by.setdefault(outcome.task_id, set()).add(outcome.bot)
         healthy = outcome.robot_ok and robot.failures_in_a_row < self.settings.max_robot_failures
         if not healthy and not robot.out_of_service:
             robot.out_of_service = True

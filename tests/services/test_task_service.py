@@ -115,6 +115,33 @@ async def test_a_stuck_robot_gives_its_task_back_and_another_robot_finishes_it(p
         setup.close()
 
 
+async def test_a_goal_another_robot_stands_on_is_tried_again_without_blaming_the_robot(
+    plugins, tmp_path
+):
+    # bot1 breaks down where a task's goal is: each of bot0's runs ends with the goal occupied,
+    # which is not bot0's fault, so it keeps trying (up to max_attempts) and stays in service
+    faults = [ScheduledFault(0.5, "bot1", "disable")]
+    setup, store, service, [free] = await _serve(plugins, tmp_path, faults=faults, tasks=1)
+    try:
+        await service.advance(1.0)
+        assert "bot1" in setup.mission.tasks.disabled
+        broken_down = setup.sim.true_pose("bot1")
+        covered = await service.submit(broken_down.x, broken_down.y)
+        await _run(service, 400.0)
+        failed, done = await store.get(covered.id), await store.get(free.id)
+        assert done.status is TaskStatus.SUCCEEDED, done
+        assert failed.status is TaskStatus.FAILED, failed
+        assert failed.error_code == PlanStatus.GOAL_OCCUPIED
+        assert failed.attempts == 3, failed
+        assert {failed.bot, done.bot} == {"bot0"}
+        assert service.stats.taken_out == []
+        assert "bot0" in await store.available_bots()
+        assert setup.sim.collision_count() == 0
+    finally:
+        await store.close()
+        setup.close()
+
+
 async def test_a_disabled_robot_task_returns_at_once(plugins, tmp_path):
     faults = [ScheduledFault(2.0, "bot1", "disable")]
     setup, store, service, submitted = await _serve(plugins, tmp_path, faults=faults, tasks=2)

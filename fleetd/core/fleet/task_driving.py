@@ -57,6 +57,9 @@ class TaskOutcome:
         map or inside a wall, and for successes and cancellations.
     robot_ok : bool
         Whether the robot can take another task (False once it is disabled).
+    robot_at_fault : bool
+        Whether a failure counts against the robot: False when what stood on the goal is not in
+        the map (another robot, a passer-by), which the next attempt, by any robot, may not meet.
     """
 
     task_id: int
@@ -70,6 +73,7 @@ class TaskOutcome:
     duration_s: float
     retryable: bool
     robot_ok: bool = True
+    robot_at_fault: bool = True
 
 
 @dataclass(slots=True)
@@ -106,11 +110,11 @@ def outcome_of(
     """The outcome of a task whose navigation goal finished with ``result``.
 
     A goal that failed as occupied is retried when ``goal_free_on_map``: what stood on it (a
-    robot, a moving obstacle) is not in the map and may be gone for the next attempt.
+    robot, a moving obstacle) is not in the map and may be gone for the next attempt, and the
+    failure is not the robot's.
     """
-    unfixable = result.error_code in _UNFIXABLE and not (
-        goal_free_on_map and result.error_code == PlanStatus.GOAL_OCCUPIED
-    )
+    occupied_off_map = goal_free_on_map and result.error_code == PlanStatus.GOAL_OCCUPIED
+    unfixable = result.error_code in _UNFIXABLE and not occupied_off_map
     retryable = result.status is NavStatus.FAILED and not unfixable
     return TaskOutcome(
         task_id=task.task_id,
@@ -123,6 +127,7 @@ def outcome_of(
         recoveries=result.recoveries,
         duration_s=now_s - task.started_s,
         retryable=retryable,
+        robot_at_fault=not occupied_off_map,
     )
 
 

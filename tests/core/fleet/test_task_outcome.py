@@ -17,19 +17,22 @@ def _failed(code: int) -> NavResult:
 
 
 @pytest.mark.parametrize(
-    ("code", "free_on_map", "retryable"),
+    ("code", "free_on_map", "retryable", "at_fault"),
     [
-        # a wall on the goal stays a wall; something the map lacks may move away
-        (PlanStatus.GOAL_OCCUPIED, False, False),
-        (PlanStatus.GOAL_OCCUPIED, True, True),
+        # a wall on the goal stays a wall; something the map lacks may move away, and standing
+        # there is not the robot's fault
+        (PlanStatus.GOAL_OCCUPIED, False, False, True),
+        (PlanStatus.GOAL_OCCUPIED, True, True, False),
         # outside the map is outside, whatever the map says near it
-        (PlanStatus.GOAL_OUTSIDE_MAP, True, False),
-        (FollowErrorCode.FAILED_TO_MAKE_PROGRESS, False, True),
+        (PlanStatus.GOAL_OUTSIDE_MAP, True, False, True),
+        (FollowErrorCode.FAILED_TO_MAKE_PROGRESS, False, True, True),
+        (FollowErrorCode.FAILED_TO_MAKE_PROGRESS, True, True, True),
     ],
 )
-def test_only_goals_the_map_rules_out_fail_for_good(code, free_on_map, retryable):
+def test_only_goals_the_map_rules_out_fail_for_good(code, free_on_map, retryable, at_fault):
     outcome = outcome_of("bot0", TASK, _failed(code), 20.0, 4.5, goal_free_on_map=free_on_map)
     assert outcome.retryable is retryable
+    assert outcome.robot_at_fault is at_fault
     assert (outcome.task_id, outcome.error_code, outcome.distance_m) == (7, int(code), 1.5)
     assert outcome.duration_s == 10.0
 
