@@ -101,15 +101,26 @@ def paint_points(pixels: np.ndarray, points_m: np.ndarray, viewport: Viewport, c
     pixels[pixel_row[inside], pixel_col[inside]] = code
 
 
+def on_merged_map(robot: dict[str, Any]) -> bool:
+    """Whether a robot object's pose, goal and path are in the merged map's frame.
+
+    A robot whose map is not merged yet (``merged`` false, with the ``overlap`` merger) reports
+    them in its own map's frame, which the merged map does not show.
+    """
+    return robot.get("merged", True) is not False
+
+
 def paint_overlays(pixels: np.ndarray, overlays: Overlays, viewport: Viewport) -> np.ndarray:
-    """A copy of the view's ``pixels`` (2 rows, columns) uint8 with paths and goals painted in."""
+    """A copy of the view's ``pixels`` (2 rows, columns) uint8 with paths and goals painted in
+    (of the robots :func:`on_merged_map`)."""
     painted = pixels.copy()
     spacing_m = 0.5 * viewport.pixel_m
-    for robot in overlays.robots:
+    placed = [robot for robot in overlays.robots if on_merged_map(robot)]
+    for robot in placed:
         path = robot.get("path") or ()
         if len(path) >= 2:
             paint_points(painted, densify_polyline(np.array(path), spacing_m), viewport, PATH)
-    goals = [(bot["goal"]["x"], bot["goal"]["y"]) for bot in overlays.robots if bot.get("goal")]
+    goals = [(bot["goal"]["x"], bot["goal"]["y"]) for bot in placed if bot.get("goal")]
     paint_points(painted, np.array(goals), viewport, ROBOT_GOAL)
     paint_points(painted, np.array(overlays.frontier_goals), viewport, FRONTIER_GOAL)
     paint_points(painted, np.array(overlays.task_goals), viewport, TASK_GOAL)
@@ -117,7 +128,8 @@ def paint_overlays(pixels: np.ndarray, overlays: Overlays, viewport: Viewport) -
 
 
 def robot_markers(robots: Sequence[dict[str, Any]], viewport: Viewport) -> list[RobotMarker]:
-    """Labels of the robots inside the view: heading arrow + index, e.g. ``↑1``."""
+    """Labels of the robots inside the view: heading arrow + index, e.g. ``↑1`` (robots not
+    :func:`on_merged_map` are left out; the others keep their index)."""
     if not robots:
         return []
     x_m = np.array([robot["pose"]["x"] for robot in robots])
@@ -127,7 +139,7 @@ def robot_markers(robots: Sequence[dict[str, Any]], viewport: Viewport) -> list[
     markers = []
     for index, robot in enumerate(robots):
         column, row = int(columns[index]), int(rows[index])
-        if not viewport.contains_cell(column, row):
+        if not (on_merged_map(robot) and viewport.contains_cell(column, row)):
             continue
         text = f"{HEADING_GLYPHS[octants[index]]}{index}"[: viewport.columns - column]
         markers.append(

@@ -18,7 +18,8 @@ PATH_POINTS = 64
 
 
 def robot_view(agent: RobotAgent, mission: FleetMission) -> dict[str, Any]:
-    """A robot as ``robots.list`` shows it (shared frame; the fleet must be still)."""
+    """A robot as ``robots.list`` shows it (the fleet must be still): pose, goal and path in the
+    frame it navigates in, the shared one once ``merged``, its own map's before."""
     pose = agent.working_pose
     active = mission.tasks.active.get(agent.name)
     navigator = agent.navigator

@@ -104,3 +104,23 @@ def test_nothing_is_painted_without_overlays():
     viewport = _viewport()
     pixels = np.full((viewport.pixel_rows, viewport.columns), UNKNOWN, dtype=np.uint8)
     assert np.array_equal(paint_overlays(pixels, Overlays(), viewport), pixels)
+
+
+def test_robots_not_on_the_merged_map_are_not_drawn_and_the_others_keep_their_index():
+    # bot0's map is not merged: its pose, path and goal are in its own map's frame
+    viewport = _viewport()
+    pixels = np.full((viewport.pixel_rows, viewport.columns), FREE, dtype=np.uint8)
+    own_frame = _robot(
+        "bot0",
+        0.25,
+        0.25,
+        0.0,
+        merged=False,
+        path=[[0.25, 0.25], [1.25, 0.25]],
+        goal={"x": 1.55, "y": 1.55},
+    )
+    shared = _robot("bot1", 1.05, 0.05, math.pi, merged=True)
+    overlays = Overlays(robots=(own_frame, shared))
+    assert (paint_overlays(pixels, overlays, viewport) == FREE).all()
+    markers = robot_markers(overlays.robots, viewport)
+    assert [(m.name, m.text) for m in markers] == [("bot1", "←1")]

@@ -82,6 +82,7 @@ def legend_table() -> Table:
     robot = Text("  ↑3", style=f"bold {LIVE_PALETTE.robot}")
     table.add_row(robot, "robot 3, heading north")
     table.add_row("", "orange: driven by hand; red: offline")
+    table.add_row("", "not drawn while unmerged: exploring on its own map, pose in that map")
     return table
 
 

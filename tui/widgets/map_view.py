@@ -11,7 +11,7 @@ from textual.geometry import Region
 from textual.strip import Strip
 from textual.widget import Widget
 
-from tui.map_overlays import Overlays, paint_overlays, robot_markers
+from tui.map_overlays import Overlays, on_merged_map, paint_overlays, robot_markers
 from tui.map_render import (
     CellBox,
     classify_cells,
@@ -169,7 +169,7 @@ class MapView(Widget, can_focus=True):
         if self.following is None:
             return
         for robot in self.overlays.robots:
-            if robot["name"] == self.following:
+            if robot["name"] == self.following and on_merged_map(robot):
                 self.centre_m = (robot["pose"]["x"], robot["pose"]["y"])
                 return
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 from rich.text import Text
 
 from tui.formatting import pose_text
+from tui.map_overlays import on_merged_map
 from tui.widgets.line_table import LineTable
 
 if TYPE_CHECKING:
@@ -14,22 +15,26 @@ if TYPE_CHECKING:
 
 
 def robot_state(robot: dict[str, Any]) -> Text:
-    """The state cell: ``offline`` and ``manual`` override the navigator's state."""
+    """The state cell: ``offline``, ``manual`` and ``unmerged`` override the navigator's state."""
     if not robot.get("online", True):
         return Text("offline", style="bold red")
     if robot.get("manual"):
         return Text("manual", style="bold dark_orange")
+    if not on_merged_map(robot):
+        return Text("unmerged", style="yellow")
     return Text(str(robot.get("state", "?")))
 
 
 def robot_cells(index: int, robot: dict[str, Any]) -> tuple[str | Text, ...]:
-    """One row of the robots table."""
+    """One row of the robots table; the pose of a robot not on the merged map, which is in its
+    own map's frame, is dimmed."""
     task = robot.get("task")
+    pose = pose_text(robot["pose"])
     return (
         str(index),
         str(robot["name"]),
         robot_state(robot),
-        pose_text(robot["pose"]),
+        pose if on_merged_map(robot) else Text(pose, style="dim italic"),
         "—" if task is None else str(task),
         f"{robot.get('distance_m', 0.0):.1f} m",
         str(robot.get("recoveries", "—")),
