@@ -9,7 +9,8 @@ and the daemon's log lines as events.
 
 SIGTERM and SIGINT stop it cleanly: the slice ends, the fleet stops, the socket is removed
 and the database closed, exit code 0. SIGHUP reloads the config (plugin changes apply at
-once; a bad config is refused and the old one kept).
+once; a bad config is refused and the old one kept), unless a UI in the same process owns
+the terminal: then it means the terminal hung up, and stops the daemon too.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import collections
 import contextlib
 import logging
 import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,8 +92,10 @@ class FleetDaemon:
         Reads the config again (the file and the command line's overrides), for
         ``config.reload`` and SIGHUP; without it a reload is refused.
     handle_signals : bool
-        Install the SIGTERM/SIGINT/SIGHUP handlers (off when a UI in the same process owns
-        the terminal's keys and stops the daemon itself).
+        Install the SIGTERM/SIGINT/SIGHUP handlers.
+    on_hangup : callable, optional
+        What SIGHUP does instead of reloading the config (a service manager's convention):
+        a UI in the same process stops the daemon with it when its terminal is closed.
     """
 
     def __init__(
@@ -102,12 +106,17 @@ class FleetDaemon:
         *,
         reload_config: Callable[[], FleetConfig] | None = None,
         handle_signals: bool = True,
+        on_hangup: Callable[[], None] | None = None,
     ) -> None:
         self.config = config
         self.plugins = plugins
         self.database = database
         self.reload_config = reload_config
         self.handle_signals = handle_signals
+        self.on_hangup = on_hangup
+        self.finished = threading.Event()
+        """Set once :meth:`run` has returned or raised (fleet stopped, queue closed); other
+        threads may wait for it."""
         self.socket = socket_path(config)
         self.fleet_lock = asyncio.Lock()
         self.snapshot = FleetSnapshot()
@@ -168,6 +177,7 @@ class FleetDaemon:
             fleet_logger.removeHandler(self.events)
             setup.close()
             self._remove_signals(loop)
+            self.finished.set()
         logger.info("fleetd stopped at sim time %.1f s", mission.backend.time_s)
         return 0
 
@@ -190,7 +200,7 @@ class FleetDaemon:
             return
         for signum in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(signum, self.stop)
-        loop.add_signal_handler(signal.SIGHUP, self._reload_on_signal)
+        loop.add_signal_handler(signal.SIGHUP, self.on_hangup or self._reload_on_signal)
 
     def _remove_signals(self, loop: asyncio.AbstractEventLoop) -> None:
         if not self.handle_signals:

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,6 +19,8 @@ if TYPE_CHECKING:
 
     from fleetd.config import FleetConfig
     from fleetd.plugins.manager import PluginManager
+
+logger = logging.getLogger(__name__)
 
 _RUN_OVERRIDES = {"run.max_sim_time_s": 1e7}
 """A serving daemon runs until stopped: the mission's time limit does not end it."""
@@ -68,11 +73,48 @@ def run_with_tui(
     config = daemon_config(config).with_overrides(overrides, source="fleetd run")
     log_file = log_to_file(Path(config.run.state_dir).expanduser() / "fleetd.log")
     daemon = FleetDaemon(
-        config, plugins, database_path(config), reload_config=_reloading(reload_config, overrides)
+        config,
+        plugins,
+        database_path(config),
+        reload_config=_reloading(reload_config, overrides),
+        on_hangup=lambda: _hung_up(daemon),
     )
     code = run_tui(daemon.socket, daemon=daemon)
     sys.stderr.write(f"fleetd: log in {log_file}\n")
     return code
+
+
+HANGUP_GRACE_S = 3.0
+"""Wall seconds the UI has to end after the daemon stopped on a hang-up, before a hard exit."""
+
+
+def _hung_up(daemon: FleetDaemon) -> None:
+    """SIGHUP with the UI in the process: its terminal is gone. Stop the daemon (the UI ends
+    with it) instead of leaving the fleet running with nobody to see it.
+
+    The terminal's file descriptors are pointed at /dev/null, so the UI's last writes do not
+    fail. The UI may still hang on the terminal it lost (Textual 8's shutdown then blocks
+    queueing writes for an output thread that is gone), so once the daemon has stopped
+    cleanly the process exits after :data:`HANGUP_GRACE_S` at the latest: with no terminal,
+    there is nothing left to restore.
+    """
+    logger.info("terminal hung up (SIGHUP): stopping")
+    null = os.open(os.devnull, os.O_RDWR)
+    for descriptor in (0, 1, 2):
+        os.dup2(null, descriptor)
+    os.close(null)
+    daemon.stop()
+    threading.Thread(
+        target=_exit_after_stop, args=(daemon,), name="fleetd-hangup", daemon=True
+    ).start()
+
+
+def _exit_after_stop(daemon: FleetDaemon) -> None:
+    daemon.finished.wait()
+    time.sleep(HANGUP_GRACE_S)
+    logger.info("the terminal UI did not end after the hang-up: exiting")
+    logging.shutdown()
+    os._exit(0)
 
 
 def log_to_file(path: Path) -> Path:
