@@ -13,7 +13,12 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
 from fleetd.core.merging.logodds_fusion import fuse_log_odds
 from fleetd.core.merging.maps import MergedMap, RobotMap
-from fleetd.core.merging.overlap import OverlapOptions, estimate_transform, refine_transform
+from fleetd.core.merging.overlap import (
+    MatchResult,
+    OverlapOptions,
+    estimate_transform,
+    refine_transform,
+)
 from fleetd.core.merging.overlap_score import GridMasks
 from fleetd.core.merging.warp import fuse_warped, plan_warp, transformed_bounds
 from fleetd.plugins import hookimpl
@@ -32,6 +37,7 @@ _MERGER_OPTIONS: dict[str, Any] = {
     "retry_every": 10,
     "refine_growth": 0.05,
     "drop_ratio": 0.7,
+    "replace_after": 2,
 }
 """Merger options and their defaults; every OverlapOptions field is an option too."""
 
@@ -46,6 +52,8 @@ class _RobotState:
     searched_known: int = 0
     calls_since_search: int = 0
     refined_known: int = 0
+    collapses: int = 0
+    contradicted: bool = False
 
 
 class OverlapMerger:
@@ -55,7 +63,10 @@ class OverlapMerger:
     globally (:func:`~fleetd.core.merging.overlap.estimate_transform`) against the fusion of
     the robots placed so far, and placed only once a match is accepted; until then it is left
     out of ``frames``. A placed robot's transform is refined locally against the fusion of the
-    *other* placed robots as its map grows, and kept when the refined score collapses. The
+    *other* placed robots as its map grows, and kept when the refined score collapses. When it
+    collapses ``replace_after`` times in a row, the maps contradict the placement (a repetitive
+    building can fool a match, e.g. a warehouse's aisles): the robot is searched for globally
+    again against the others, and re-placed only if that search accepts a new transform. The
     ``frame_in_world`` of the maps it is given is ignored: estimating it is the point.
 
     Parameters
@@ -66,13 +77,16 @@ class OverlapMerger:
         cells grew by this fraction), ``retry_every`` (or after this many merges),
         ``refine_growth`` (refine a placed robot once its map grew by this fraction),
         ``drop_ratio`` (keep the old transform when a refined score falls below this fraction
-        of the accepted score), and any :class:`~fleetd.core.merging.overlap.OverlapOptions`
-        field.
+        of the accepted score), ``replace_after`` (search globally again after this many such
+        collapses in a row; 0: never), and any
+        :class:`~fleetd.core.merging.overlap.OverlapOptions` field.
 
     Attributes
     ----------
     global_searches : int
         Global searches run so far (each costs up to about a second on 400 x 400 maps).
+    replacements : int
+        Placed robots moved to a new transform by a later global search.
     """
 
     name = "overlap"
@@ -91,6 +105,7 @@ class OverlapMerger:
         self.retry_every = int(settings["retry_every"])
         self.refine_growth = float(settings["refine_growth"])
         self.drop_ratio = float(settings["drop_ratio"])
+        self.replace_after = int(settings["replace_after"])
         if not self.free_log_odds < 0.0 < self.occupied_log_odds:
             raise ValueError(
                 "overlap: need free_log_odds < 0 < occupied_log_odds, got "
@@ -101,6 +116,8 @@ class OverlapMerger:
                 "overlap: retry_every must be >= 1 and retry_growth, refine_growth >= 0, got "
                 f"{self.retry_every}, {self.retry_growth}, {self.refine_growth}"
             )
+        if self.replace_after < 0:
+            raise ValueError(f"overlap: replace_after must be >= 0, got {self.replace_after}")
         if not 0.0 <= self.drop_ratio <= 1.0:
             raise ValueError(f"overlap: drop_ratio must be in [0, 1], got {self.drop_ratio}")
         self.match_options = OverlapOptions.from_mapping(
@@ -108,6 +125,7 @@ class OverlapMerger:
         )
         self._robots: dict[str, _RobotState] = {}
         self.global_searches = 0
+        self.replacements = 0
 
     def merge(self, maps: Sequence[RobotMap]) -> MergedMap:
         """Fuse the anchor and every robot placed so far; try to place the others.
@@ -173,15 +191,7 @@ class OverlapMerger:
         if not due:
             return False
         state.searched_known, state.calls_since_search = max(known, 1), 0
-        reference = GridMasks.from_log_odds(
-            merged.log_odds,
-            merged.observed,
-            merged.spec,
-            occupied_log_odds=self.occupied_log_odds,
-            free_log_odds=self.free_log_odds,
-        )
-        result = estimate_transform(reference, self._masks(robot_map), options=self.match_options)
-        self.global_searches += 1
+        result = self._global_match(robot_map, merged)
         state.score = result.score
         if not result.accepted or result.frame is None:
             logger.debug(
@@ -231,19 +241,79 @@ class OverlapMerger:
             reference, self._masks(robot_map), frame, options=self.match_options
         )
         if result.frame is None or result.score < self.drop_ratio * state.accepted_score:
-            logger.warning(
+            state.collapses += 1
+            # said once until the placement fits again, not at every refinement
+            log = logger.debug if state.contradicted else logger.warning
+            state.contradicted = True
+            log(
                 "overlap: refining %s scored %.3f, far below its accepted %.3f; keeping the "
                 "accepted transform",
                 robot_map.name,
                 result.score,
                 state.accepted_score,
             )
+            if self.replace_after and state.collapses >= self.replace_after:
+                return self._replace(robot_map, state, ordered, result.score)
             return False
+        state.collapses, state.contradicted = 0, False
         state.score = result.score
         if result.frame == state.frame:
             return False
         state.frame = result.frame
         return True
+
+    def _replace(
+        self, robot_map: RobotMap, state: _RobotState, ordered: list[RobotMap], score: float
+    ) -> bool:
+        """Search globally again for a placed robot whose refinements keep collapsing, against
+        the other placed robots only; move it if the search accepts a transform."""
+        others = [other for other in ordered if other.name != robot_map.name]
+        result = self._global_match(robot_map, self._fuse(others))
+        state.collapses = 0
+        if not result.accepted or result.frame is None or result.score <= score:
+            logger.debug(
+                "overlap: %s kept where it was: a new search scored %.3f (rival %.3f)",
+                robot_map.name,
+                result.score,
+                result.second_score,
+            )
+            return False
+        old = state.frame
+        assert old is not None
+        state.accepted_score = state.score = result.score
+        same_m = self.match_options.distinct_cells * robot_map.spec.resolution
+        same_rad = math.radians(self.match_options.distinct_deg)
+        if _within(old, result.frame, same_m, same_rad):
+            return False  # found again where it was: the placement stands
+        state.frame, state.contradicted = result.frame, False
+        self.replacements += 1
+        logger.warning(
+            "overlap: re-placed %s from (%.3f m, %.3f m, %.2f deg) to (%.3f m, %.3f m, %.2f deg), "
+            "score %.3f, rival %.3f: the maps no longer fitted the old placement (score %.3f)",
+            robot_map.name,
+            old.x,
+            old.y,
+            math.degrees(old.theta),
+            result.frame.x,
+            result.frame.y,
+            math.degrees(result.frame.theta),
+            result.score,
+            result.second_score,
+            score,
+        )
+        return True
+
+    def _global_match(self, robot_map: RobotMap, reference_map: MergedMap) -> MatchResult:
+        """Global search for ``robot_map`` in ``reference_map``."""
+        reference = GridMasks.from_log_odds(
+            reference_map.log_odds,
+            reference_map.observed,
+            reference_map.spec,
+            occupied_log_odds=self.occupied_log_odds,
+            free_log_odds=self.free_log_odds,
+        )
+        self.global_searches += 1
+        return estimate_transform(reference, self._masks(robot_map), options=self.match_options)
 
     def _others_masks(
         self,
@@ -279,6 +349,12 @@ class OverlapMerger:
             occupied_log_odds=self.occupied_log_odds,
             free_log_odds=self.free_log_odds,
         )
+
+
+def _within(a: Pose2D, b: Pose2D, distance_m: float, angle_rad: float) -> bool:
+    """Whether two transforms are within ``distance_m`` and ``angle_rad`` of each other."""
+    turn = abs(math.remainder(a.theta - b.theta, math.tau))
+    return math.hypot(a.x - b.x, a.y - b.y) <= distance_m and turn <= angle_rad
 
 
 def _window(

@@ -77,9 +77,10 @@ def office_maps(scans: int) -> tuple[RobotMap, RobotMap]:
 
 
 @cache
-def stranger(scans: int = 60) -> RobotMap:
+def stranger(scans: int = 60, radius_m: float = 5.0) -> RobotMap:
     """A robot in another building altogether."""
-    mapper = drive("cave", 5, Pose2D(0, 0, 0), (0.0, 0.0), 5.0, scans, np.random.default_rng(12))
+    rng = np.random.default_rng(12)
+    mapper = drive("cave", 5, Pose2D(0, 0, 0), (0.0, 0.0), radius_m, scans, rng)
     return robot_map("bot2", mapper)
 
 
@@ -145,6 +146,38 @@ def test_an_accepted_transform_survives_a_refinement_that_collapses(caplog):
         merged = merger.merge([bot0, impostor])
     assert merged.frames["bot1"] == placed
     assert "keeping the accepted transform" in caplog.text
+    # collapsing again triggers a new global search, which finds nothing: it stays put
+    wrong = stranger(160, 6.5)
+    impostor = RobotMap("bot1", wrong.log_odds, wrong.observed, wrong.spec, None)
+    searches = merger.global_searches
+    assert merger.merge([bot0, impostor]).frames["bot1"] == placed
+    assert merger.global_searches == searches + 1
+    assert merger.replacements == 0
+
+
+FOOLED_START = Pose2D(0.5, -1.5, -1.0)
+
+
+def test_a_placement_the_growing_maps_contradict_is_searched_again_and_corrected(caplog):
+    # bot1's first map looks like a piece of bot0's area (as a warehouse's aisles look alike),
+    # so it is placed there; its real surroundings, seen later, do not fit that placement
+    bot0, _ = office_maps(60)
+    rng = np.random.default_rng(13)
+    fooled = robot_map("bot1", drive("office", 3, FOOLED_START, (-2.0, -1.0), 3.0, 30, rng))
+    merger = OverlapMerger()
+    placed = merger.merge([bot0, fooled]).frames["bot1"]
+    rotation, translation = errors(placed, START0.inverse().compose(FOOLED_START))
+    assert rotation < 2.0 and translation < 4.0, (rotation, translation)
+    with caplog.at_level(logging.WARNING, logger="plugins_builtin.overlap_merger"):
+        for scans, radius_m in ((120, 4.0), (160, 5.0)):
+            rng = np.random.default_rng(scans)
+            real = drive("office", 3, START1, (0.5, 0.5), radius_m, scans, rng)
+            merged = merger.merge([bot0, robot_map("bot1", real)])
+    assert merger.replacements == 1
+    assert "re-placed bot1" in caplog.text
+    rotation, translation = errors(merged.frames["bot1"], TRUTH1)
+    assert rotation < 2.0 and translation < 4.0, (rotation, translation)
+    assert merged.scores["bot1"] >= 0.8
 
 
 def test_options_are_checked_and_unknown_ones_named():
@@ -154,6 +187,8 @@ def test_options_are_checked_and_unknown_ones_named():
         OverlapMerger({"min_ratio": 0.1})
     with pytest.raises(ValueError, match="drop_ratio"):
         OverlapMerger({"drop_ratio": 2.0})
+    with pytest.raises(ValueError, match="replace_after"):
+        OverlapMerger({"replace_after": -1})
     assert OverlapMerger({"candidates": 4, "l_max": 3.0}).match_options.candidates == 4
 
 

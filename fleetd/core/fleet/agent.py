@@ -164,6 +164,17 @@ class RobotAgent:
         self.static_costmap = None
         self.solo = None
 
+    def relocate(self, frame: Pose2D) -> None:
+        """The merger moved the robot's map in the shared frame (a placement corrected).
+
+        Its goal, in the shared frame, stands and is planned for again from the new pose; its
+        obstacle marks were placed with the old frame and are dropped.
+        """
+        self.frame_in_shared = frame
+        self.costmap.clear_obstacles()
+        self._costmap_snapshot = None
+        self.navigator.replan()
+
     def sense(self, backend: RobotBackend, others_xy: list[tuple[float, float]]) -> bool:
         """Update the pose estimate; integrate a new scan into the map and obstacle layer.
 

@@ -181,6 +181,12 @@ class Navigator:
         self.planner = planner
         self._replan_requested = True
 
+    def replan(self) -> None:
+        """Drop the path being followed and plan again at the next cycle (the robot's pose in
+        the frame of the goal jumped, e.g. its map was placed elsewhere)."""
+        self.controller.clear()
+        self._replan_requested = True
+
     def cancel(self, now_s: float, reason: str = "canceled") -> None:
         """Cancel the active goal, if any."""
         if self.status is NavStatus.ACTIVE:

@@ -195,3 +195,21 @@ def test_unmapped_obstacle_ends_in_no_progress_after_the_recoveries(
             assert turned > 5.0  # most of a full turn
             assert "after 4 recovery(ies)" in result.message
             assert sim.time_s < 60.0
+
+
+def test_replan_plans_again_from_where_the_robot_now_is(world_and_costmap):
+    # the robot's map was placed elsewhere in the shared frame: its pose jumped 2 m
+    _, costmap = world_and_costmap
+    goal, before, after = Pose2D(2.0, 0.0, 0.0), Pose2D(-2.5, -1.0, 0.0), Pose2D(-2.5, 1.0, 0.0)
+    for replanned in (False, True):
+        navigator = Navigator(AStarPlanner({}))
+        navigator.start(goal, 0.0, before)
+        navigator.update(0.0, before, costmap, CONTROL_DT)
+        assert np.hypot(*(navigator.controller.remaining_path[0] - (before.x, before.y))) < 0.2
+        if replanned:
+            navigator.replan()
+        navigator.update(0.6, after, costmap, CONTROL_DT)
+        start = navigator.controller.remaining_path[0]
+        # without replan() the path of the old pose is followed until the next periodic replan
+        assert bool(np.hypot(*(start - (after.x, after.y))) < 0.2) is replanned, start
+        assert navigator.active
