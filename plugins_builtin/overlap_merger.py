@@ -283,7 +283,7 @@ class OverlapMerger:
         state.accepted_score = state.score = result.score
         same_m = self.match_options.distinct_cells * robot_map.spec.resolution
         same_rad = math.radians(self.match_options.distinct_deg)
-        if _within(old, result.frame, same_m, same_rad):
+        if old.within(result.frame, same_m, same_rad):
             return False  # found again where it was: the placement stands
         state.frame, state.contradicted = result.frame, False
         self.replacements += 1
@@ -349,12 +349,6 @@ class OverlapMerger:
             occupied_log_odds=self.occupied_log_odds,
             free_log_odds=self.free_log_odds,
         )
-
-
-def _within(a: Pose2D, b: Pose2D, distance_m: float, angle_rad: float) -> bool:
-    """Whether two transforms are within ``distance_m`` and ``angle_rad`` of each other."""
-    turn = abs(math.remainder(a.theta - b.theta, math.tau))
-    return math.hypot(a.x - b.x, a.y - b.y) <= distance_m and turn <= angle_rad
 
 
 def _window(

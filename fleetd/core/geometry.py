@@ -39,6 +39,11 @@ class Pose2D:
         """Euclidean distance in metres between the two positions."""
         return math.hypot(other.x - self.x, other.y - self.y)
 
+    def within(self, other: Pose2D, distance_m: float, angle_rad: float) -> bool:
+        """Whether ``other`` is at most ``distance_m`` away and turned at most ``angle_rad``."""
+        turn = abs(wrap_angle(other.theta - self.theta))
+        return self.distance_to(other) <= distance_m and turn <= angle_rad
+
     def transform_points(self, points_xy: np.ndarray) -> np.ndarray:
         """Map points from this pose's frame into the parent frame.
 

@@ -10,7 +10,6 @@ leaves exploration until the task ends, and once exploration is over every robot
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING
@@ -44,7 +43,8 @@ logger = logging.getLogger(__name__)
 _IDLE_DECISION_INTERVAL_S = 0.5
 _RELOCATION_M = 0.5
 _RELOCATION_RAD = 0.1
-"""A robot's frame that moves more than this at once was re-placed, not refined."""
+"""A merged robot's frame that moves farther or turns more at once was re-placed by the
+merger, not refined."""
 _FRONTIER_GOAL = GoalOptions(max_recoveries=0)
 """A frontier goal that fails is blacklisted and another chosen: no recoveries for it."""
 
@@ -330,7 +330,7 @@ class FleetMission:
                 logger.info("%s: map merged at sim time %.1f s", agent.name, now)
                 agent.adopt_shared_frame(frame, now)
                 self._drop_goal(agent.name)  # a goal in its own map's frame
-            elif _moved(agent.frame_in_shared, frame):
+            elif not agent.frame_in_shared.within(frame, _RELOCATION_M, _RELOCATION_RAD):
                 logger.info("%s: map moved in the shared frame at sim time %.1f s", agent.name, now)
                 agent.relocate(frame)
                 self.schedule_decision()
@@ -515,13 +515,3 @@ class FleetMission:
                 self.backend.command_velocity(agent.name, 0.0, 0.0)
             if self.reference is not None and self.merged is not None:
                 self._sample_coverage(now)
-
-
-def _moved(before: Pose2D | None, after: Pose2D) -> bool:
-    """Whether a robot's frame in the shared one jumped (:data:`_RELOCATION_M`, ``_RAD``)."""
-    if before is None:
-        return False
-    turn = abs(math.remainder(after.theta - before.theta, math.tau))
-    return math.hypot(after.x - before.x, after.y - before.y) > _RELOCATION_M or (
-        turn > _RELOCATION_RAD
-    )
