@@ -144,6 +144,12 @@ class FleetDaemon:
 
     async def run(self) -> int:
         """Serve until :meth:`stop` (or a signal); the exit code."""
+        try:
+            return await self._run()
+        finally:
+            self.finished.set()
+
+    async def _run(self) -> int:
         loop = asyncio.get_running_loop()
         self._install_signals(loop)
         self.setup = setup = build_exploration(
@@ -177,7 +183,6 @@ class FleetDaemon:
             fleet_logger.removeHandler(self.events)
             setup.close()
             self._remove_signals(loop)
-            self.finished.set()
         logger.info("fleetd stopped at sim time %.1f s", mission.backend.time_s)
         return 0
 
