@@ -170,11 +170,12 @@ class OverlapMerger:
         ]
         return fuse_log_odds(placed, l_min=self.l_min, l_max=self.l_max)
 
-    def _masks(self, robot_map: RobotMap) -> GridMasks:
+    def _masks(self, grid: RobotMap | MergedMap) -> GridMasks:
+        """Matching masks of a robot's map or of a fusion."""
         return GridMasks.from_log_odds(
-            robot_map.log_odds,
-            robot_map.observed,
-            robot_map.spec,
+            grid.log_odds,
+            grid.observed,
+            grid.spec,
             occupied_log_odds=self.occupied_log_odds,
             free_log_odds=self.free_log_odds,
         )
@@ -305,15 +306,10 @@ class OverlapMerger:
 
     def _global_match(self, robot_map: RobotMap, reference_map: MergedMap) -> MatchResult:
         """Global search for ``robot_map`` in ``reference_map``."""
-        reference = GridMasks.from_log_odds(
-            reference_map.log_odds,
-            reference_map.observed,
-            reference_map.spec,
-            occupied_log_odds=self.occupied_log_odds,
-            free_log_odds=self.free_log_odds,
-        )
         self.global_searches += 1
-        return estimate_transform(reference, self._masks(robot_map), options=self.match_options)
+        return estimate_transform(
+            self._masks(reference_map), self._masks(robot_map), options=self.match_options
+        )
 
     def _others_masks(
         self,
