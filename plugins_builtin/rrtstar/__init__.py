@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fleetd.core.exploration.frontiers import cluster_frontiers, detect_frontiers, frontier_mask
+from fleetd.core.exploration.frontiers import detect_frontiers, frontier_clusters
 from fleetd.core.exploration.protocol import ExplorationDecision
 from fleetd.core.exploration.state_validity import GridValidity
 from fleetd.core.exploration.target_assignment import TargetPricing, assign_targets
@@ -252,8 +252,7 @@ class RrtStarStrategy:
 
     def _frontier_cells(self, occupancy: np.ndarray, passable: np.ndarray) -> np.ndarray:
         """(H, W) bool: passable frontier cells of clusters of ``min_frontier_cells`` or more."""
-        mask = frontier_mask(occupancy)
-        labels, count = cluster_frontiers(mask)
+        labels, count = frontier_clusters(occupancy)
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
         big = sizes >= max(1, self.min_frontier_cells)
         big[0] = False

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from fleetd.core.exploration.occupancy import known_free, unknown
+from fleetd.core.exploration.occupancy import known_free, known_occupied, unknown
 from fleetd.core.grid import GridSpec
 from fleetd.core.morphology import dilate_square, erode_square
 
@@ -16,6 +16,8 @@ _EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 # Unknown space thinner than this square is the unobserved inside of a wall or scan noise, not
 # space a robot could reveal: an opening removes it before frontiers are looked for.
 _OPENING_CELLS = 5
+# A cluster with fewer than this fraction of its cells clear of walls is a gap in a wall's trace
+_MIN_OPEN_FRACTION = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +95,55 @@ def cluster_frontiers(mask: np.ndarray) -> tuple[np.ndarray, int]:
     return labels, count
 
 
+def drop_wall_traces(labels: np.ndarray, count: int, occupancy: np.ndarray) -> np.ndarray:
+    """Clear the clusters that lie in the trace of a wall rather than in an opening.
+
+    A wall seen at a grazing angle, or warped into another robot's frame, is traced with holes
+    a cell or two wide; the free cells in a hole touch the unseen rock behind the wall, so they
+    are frontier cells, but no robot can pass them or see through them, and standing in front
+    of them does not close them. Such a cluster has nearly every cell next to an occupied cell.
+    A cluster with fewer than a quarter of its cells clear of occupied cells (8-neighbourhood)
+    is cleared; a doorway, a corridor's end or the edge of the LiDAR's range has walls at most
+    at its ends.
+
+    Parameters
+    ----------
+    labels : (H, W) int32
+        Cluster numbers 1..count, 0 elsewhere (modified in place).
+    count : int
+        Number of clusters.
+    occupancy : (H, W) int8
+        The map the clusters were found on.
+
+    Returns
+    -------
+    (H, W) int32
+        The same array, wall-trace clusters set to 0 (the other clusters keep their numbers).
+    """
+    near_wall = dilate_square(known_occupied(occupancy), 3)
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    clear = np.bincount(labels[~near_wall], minlength=count + 1)
+    trace = clear < _MIN_OPEN_FRACTION * sizes
+    trace[0] = False
+    labels[trace[labels]] = 0
+    return labels
+
+
+def frontier_clusters(occupancy: np.ndarray) -> tuple[np.ndarray, int]:
+    """Frontier clusters of a map: :func:`frontier_mask`, :func:`cluster_frontiers`, and
+    :func:`drop_wall_traces`.
+
+    Returns
+    -------
+    labels : (H, W) int32
+        Cluster number of every frontier cell, 0 elsewhere; numbers of dropped clusters unused.
+    count : int
+        Highest cluster number.
+    """
+    labels, count = cluster_frontiers(frontier_mask(occupancy))
+    return drop_wall_traces(labels, count, occupancy), count
+
+
 def split_long_clusters(labels: np.ndarray, count: int, max_cells: int) -> tuple[np.ndarray, int]:
     """Cut every cluster of more than ``max_cells`` cells into equal runs along its long axis.
 
@@ -168,9 +219,10 @@ def detect_frontiers(
     Returns
     -------
     list of Frontier
-        Largest clusters first. Clusters without any passable known-free cell nearby are dropped.
+        Largest clusters first. Gaps in a wall's trace (:func:`drop_wall_traces`) and clusters
+        without any passable known-free cell nearby are dropped.
     """
-    labels, count = cluster_frontiers(frontier_mask(occupancy))
+    labels, count = frontier_clusters(occupancy)
     if count == 0:
         return []
     if math.isfinite(max_length_m):

@@ -55,6 +55,32 @@ def test_one_cluster_with_a_passable_goal_on_the_frontier():
     assert frontier.goal_xy == (float(x), float(y))
 
 
+def _room_with_holed_wall(door_rows: slice | None) -> np.ndarray:
+    """The room of :func:`_room_with_open_side` closed by a wall at col 25 traced with one-cell
+    holes every third row (unseen rock behind it), and optionally a doorway at ``door_rows``."""
+    occupancy = _room_with_open_side()
+    occupancy[4:26, 25] = 100
+    occupancy[6:24:3, 25] = 0  # holes a grazing scan leaves in the wall's trace
+    if door_rows is not None:
+        occupancy[door_rows, 25:30] = 0
+    return occupancy
+
+
+def test_holes_in_a_wall_trace_are_not_frontiers():
+    occupancy = _room_with_holed_wall(door_rows=None)
+    assert frontier_mask(occupancy)[:, 25].sum() == 6  # every hole touches the unknown behind
+    assert detect_frontiers(occupancy, SPEC, occupancy == 0, min_cells=1) == []
+
+
+def test_a_doorway_in_a_holed_wall_is_still_a_frontier():
+    occupancy = _room_with_holed_wall(door_rows=slice(12, 20))
+    frontiers = detect_frontiers(occupancy, SPEC, occupancy == 0, min_cells=5)
+    # one cluster: the doorway's far end and sides, the holes next to it bridged in
+    assert len(frontiers) == 1
+    row, col = frontiers[0].goal_rc
+    assert col > 25 and 12 <= row < 20
+
+
 def test_small_clusters_are_dropped_and_clusters_sorted_by_size():
     occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
     occupancy[5:25, 2:12] = 0  # big free block: long frontier
@@ -95,7 +121,7 @@ def test_a_jagged_frontier_at_the_range_limit_stays_one_cluster():
     occupancy[5:26, 2:20] = 0
     occupancy[4, 1:21] = occupancy[26, 1:21] = 100
     occupancy[4:27, 1] = 100  # walled but for the east edge
-    occupancy[6:26:3, 19] = 100  # returns scattered along the edge cut the frontier into pairs
+    occupancy[6:26:3, 19] = -1  # cells between the last beams, unseen, cut the frontier into pairs
     passable = occupancy == 0
     frontiers = detect_frontiers(occupancy, SPEC, passable, min_cells=8)
     assert len(frontiers) == 1
