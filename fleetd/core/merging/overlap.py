@@ -456,5 +456,10 @@ def refine_transform(
     distinct_m = options.distinct_cells * reference.spec.resolution
     (frame,), scored = pyramid.refine([initial], stages, options, distinct_m)
     details = pyramid.score(frame, options)
+    # the stages climb the raw agreement, the coarse level first; they can end on a frame the
+    # full-resolution score ranks below the one they started from, and then the start stays
+    start = pyramid.score(initial, options)
+    if start.score > details.score:
+        frame, details = initial, start
     accepted = details.score > 0.0 and details.score >= options.min_score
     return MatchResult(frame, details.score, 0.0, details.overlap_cells, accepted, scored, details)

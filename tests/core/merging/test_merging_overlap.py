@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,6 +167,32 @@ def test_refinement_converges_from_a_nearby_transform():
     assert result.accepted and result.second_score == 0.0
     rotation, translation = errors(result.frame, truth)
     assert rotation < 0.5 and translation < 1.5, (rotation, translation)
+
+
+def _recorded_masks(data: np.lib.npyio.NpzFile, tag: str) -> GridMasks:
+    resolution, origin_x, origin_y, width, height = data[f"{tag}_spec"]
+    spec = GridSpec(float(resolution), float(origin_x), float(origin_y), int(width), int(height))
+    count = spec.width * spec.height
+
+    def mask(name: str) -> np.ndarray:
+        return np.unpackbits(data[f"{tag}_{name}"], count=count).astype(bool).reshape(spec.shape)
+
+    return GridMasks(mask("occupied"), mask("free"), spec)
+
+
+def test_refinement_never_ends_below_the_transform_it_started_from():
+    # recorded in `fleetd explore --world maze --robots 4 --merger overlap` at 190 s: bot2's
+    # map and the fusion of the other three near it; its stages, coarse level first, walked
+    # from the true transform (0.94) to one 1 deg off scoring 0.82
+    with np.load(Path(__file__).parents[2] / "data" / "merging" / "maze_refine_pair.npz") as data:
+        reference, moving = _recorded_masks(data, "reference"), _recorded_masks(data, "moving")
+        truth = Pose2D(*(float(v) for v in data["true_frame"]))
+    start = score_transform(reference, moving, truth)
+    assert start.score > 0.9
+    result = refine_transform(reference, moving, truth)
+    assert result.score >= start.score
+    rotation, translation = errors(result.frame, truth)
+    assert rotation < 0.5 and translation < 2.0, (rotation, translation)
 
 
 def test_the_score_prefers_the_true_transform_over_a_shifted_one():
