@@ -424,11 +424,15 @@ class FleetMission:
         costmap = solo.static.costmap
         if costmap is None:
             return
+        occupancy, spec = agent.mapper.occupancy(), agent.mapper.spec
+        if costmap.spec != spec:
+            # the map grew at a scan since the last map update: the costmap must cover it too
+            costmap = solo.static.update_from_map(occupancy, spec)
         goal = self.goals[agent.name]
         view = ExplorationView(
             now_s=now,
-            occupancy=agent.mapper.occupancy(),
-            spec=agent.mapper.spec,
+            occupancy=occupancy,
+            spec=spec,
             costmap=costmap,
             robots=(RobotSnapshot(agent.name, agent.map_pose, goal, goal is None),),
             allocator=self.allocator,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -136,3 +138,33 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
         assert not ended_early and coverage > 0.07  # still rising at 60 s
     else:  # the failure the default avoids: shows the scenario still exercises it
         assert ended_early and coverage < 0.1
+
+
+def test_a_robot_not_merged_yet_decides_on_its_map_after_the_map_grew(plugins):
+    """With the `overlap` merger a robot explores on its own map until the merger places it.
+    Its map grows at any scan that reaches past it, its costmap at map updates; a decision in
+    between met a costmap smaller than the map, and the mission stopped with a broadcast error
+    (`fleetd explore --world maze --robots 8 --merger overlap`)."""
+    config = FleetConfig().with_overrides(
+        {"robots.count": 2, "merging.merger": "overlap", "run.max_sim_time_s": 30.0},
+        source="test",
+    )
+    setup = build_exploration(config, plugins)
+    try:
+        mission = setup.mission
+        mission.settings = replace(mission.settings, map_update_period_s=60.0)
+        mission.run_for(2.0)
+        agent = mission.agent("bot1")
+        assert agent.solo is not None and agent.solo.static.costmap is not None
+        spec = agent.mapper.spec
+        agent.mapper.ensure_contains(
+            spec.origin_x - 1.0, spec.origin_x, spec.origin_y, spec.origin_y
+        )
+        assert agent.mapper.spec.shape != agent.solo.static.costmap.spec.shape
+        agent.solo.last_decision_s = -1e9  # the next control period decides, before a map update
+        mission.step()
+        assert agent.solo.last_decision_s == mission.backend.time_s
+        assert agent.solo.static.costmap.spec == agent.mapper.spec
+        assert mission.goals["bot1"] is not None
+    finally:
+        setup.close()
