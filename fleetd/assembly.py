@@ -26,6 +26,7 @@ from fleetd.core.navigation.collision_monitor import CollisionMonitorSettings
 from fleetd.core.navigation.controller import ControllerSettings, RegulatedPurePursuit
 from fleetd.core.navigation.navigator import Navigator, NavigatorSettings
 from fleetd.core.navigation.recovery import RecoverySettings
+from fleetd.core.navigation.round_bodies import RoundBodySettings
 from fleetd.core.planning.gridsearch import warm_up
 from fleetd.core.sim.diffdrive import DiffDriveGeometry
 from fleetd.core.sim.lidar import LidarSpec
@@ -252,7 +253,16 @@ def build_agent(
         body_radius_m=config.robots.radius_m + 0.05,
         navigator=build_navigator(config, plugins),
         collision_monitor=build_collision_monitor(config),
+        round_bodies=build_round_bodies(config),
     )
+
+
+def build_round_bodies(config: FleetConfig) -> RoundBodySettings:
+    """Arcs the collision monitor takes for a robot: the fleet's footprint, give or take half
+    (a circle fitted to a short noisy arc comes out small; round obstacles are a bit larger).
+    """
+    radius = config.robots.radius_m
+    return RoundBodySettings(radius_min_m=0.5 * radius, radius_max_m=2.0 * radius)
 
 
 def build_collision_monitor(config: FleetConfig) -> CollisionMonitorSettings | None:

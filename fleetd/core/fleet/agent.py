@@ -16,6 +16,7 @@ from fleetd.core.navigation.collision_monitor import (
     limit_twist,
     points_in_body_frame,
 )
+from fleetd.core.navigation.round_bodies import RoundBodySettings, round_body_returns
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.filters import CostmapFilters
@@ -97,6 +98,8 @@ class RobotAgent:
         Slow every command that would bring the body too close to a laser return (None: off).
     filters : CostmapFilters or None
         Speed zones cap the commanded speed where the robot is.
+    round_bodies : RoundBodySettings
+        Which arcs of a sweep the collision monitor takes for a robot, mapped or not.
     """
 
     name: str
@@ -109,6 +112,7 @@ class RobotAgent:
     body_radius_m: float = 0.16
     collision_monitor: CollisionMonitorSettings | None = None
     filters: CostmapFilters | None = None
+    round_bodies: RoundBodySettings = field(default_factory=RoundBodySettings)
     frame_in_shared: Pose2D | None = None
     map_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
     last_scan_stamp_s: float = -1.0
@@ -120,6 +124,7 @@ class RobotAgent:
     solo: SoloExploration | None = None
     _scan_points_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     _scan_returns_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    _body_sightings: list[tuple[float, np.ndarray]] = field(default_factory=list)
     trajectory_error: TrajectoryError = field(default_factory=TrajectoryError)
 
     def __post_init__(self) -> None:
@@ -207,7 +212,7 @@ class RobotAgent:
         self.last_scan_stamp_s = scan.stamp_s
         pose = self.working_pose
         self._scan_returns_map = scan.endpoints(self.map_pose)
-        self._scan_points_map = self._unmapped_returns(scan, pose, self._scan_returns_map)
+        self._scan_points_map = self._watched_returns(scan, pose, self._scan_returns_map)
         ranges = scan.ranges
         if self.merged:
             ranges = mask_robot_returns(scan, pose, others_xy, self.body_radius_m)
@@ -226,22 +231,42 @@ class RobotAgent:
             static=self.static_costmap,
         )
 
-    def _unmapped_returns(
+    def _watched_returns(
         self, scan: LaserScan, working_pose: Pose2D, points: np.ndarray
     ) -> np.ndarray:
-        """``(M, 2)`` map-frame returns that the static costmap does not explain.
+        """``(M, 2)`` map-frame returns for the collision monitor: those the static costmap
+        does not explain, and those on round bodies standing free seen in the last
+        ``round_bodies.hold_s``.
 
         Walls the map holds are the costmap's to keep the robot from (the planner may take it
         closer to them than the monitor's margin); what the monitor watches is the rest: other
-        robots, obstacles that moved, walls not mapped yet. ``points`` are the scan's returns
-        in the map frame.
+        robots, obstacles that moved, walls not mapped yet. A robot whose position is not
+        known (its map or this one not merged yet) enters the map like a wall; its round
+        outline still gives it away, in most sweeps: a sighting is held through the sweeps
+        that miss it. ``points`` are the scan's returns in the map frame.
         """
+        if self.collision_monitor is None:
+            return points  # nothing watches them
+        returned = np.isfinite(scan.ranges)
+        on_body = round_body_returns(
+            scan.ranges, scan.angles, scan.range_min, scan.range_max, self.round_bodies
+        )[returned]
+        held_since = scan.stamp_s - self.round_bodies.hold_s
+        self._body_sightings = [
+            (stamp, seen) for stamp, seen in self._body_sightings if stamp > held_since
+        ]
+        if on_body.any():
+            self._body_sightings.append((scan.stamp_s, points[on_body]))
         if self.static_costmap is None:
-            return points
-        novel = novel_returns(
-            self.static_costmap, working_pose, scan.ranges, scan.angles, scan.range_max
-        )
-        return points[novel[np.isfinite(scan.ranges)]]
+            novel = ~on_body
+        else:
+            novel = (
+                novel_returns(
+                    self.static_costmap, working_pose, scan.ranges, scan.angles, scan.range_max
+                )[returned]
+                & ~on_body
+            )
+        return np.concatenate([points[novel], *(seen for _, seen in self._body_sightings)])
 
     def guard(
         self, linear: float, angular: float, *, every_return: bool = False
@@ -249,7 +274,7 @@ class RobotAgent:
         """A command as the wheels may take it: capped in speed zones, slowed by the collision
         monitor when on.
 
-        The latest scan's unmapped returns (with ``every_return``, all its returns: a person
+        The latest scan's watched returns (with ``every_return``, all its returns: a person
         driving by hand has no plan that keeps off mapped walls) are carried to the current
         pose (they were kept in the map frame), so the robot's own motion since the sweep is
         accounted for.

@@ -86,3 +86,86 @@ def test_head_on_meeting_in_a_corridor_resolves_without_contact(plugins, width_m
     assert closest > 0.25  # bodies (0.1 m radius each) never touched
     if width_m < 0.9:
         assert give_ways >= 1  # too narrow to pass: someone had to give way
+
+
+def drive_pair_unplaced(world: OccupancyMap, plugins: PluginManager, limit_s: float = 120.0):
+    """Both robots drive on their own maps, in their own frames, not knowing where the other
+    is (unknown start poses, maps not merged): each maps the other's body like a wall."""
+    config = FleetConfig()
+    starts = {"bot0": Pose2D(-1.4, 0.0, 0.0), "bot1": Pose2D(1.4, 0.0, np.pi)}
+    # 3 m ahead, right of the corridor's centre line: where the other robot started
+    goals_own_frame = {"bot0": Pose2D(3.0, -0.25, 0.0), "bot1": Pose2D(3.0, -0.25, 0.0)}
+    closest = np.inf
+    with PyBulletSim(world) as sim:
+        agents, statics = [], {}
+        for name, start in starts.items():
+            sim.add_robot(name, start)
+            agents.append(build_agent(config, plugins, name, start, known_start=False))
+            statics[name] = build_static_costmap(config)
+        sim.step(0.5)
+        for agent in agents:
+            agent.sense(sim, [])
+            agent.navigator.start(goals_own_frame[agent.name], sim.time_s, agent.working_pose)
+        while sim.time_s < limit_s and any(a.navigator.active for a in agents):
+            for agent in agents:
+                agent.sense(sim, [])
+                if round(sim.time_s / DT) % 10 == 0 or agent.static_costmap is None:
+                    static = statics[agent.name]
+                    static.update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
+                agent.refresh_costmap(statics[agent.name].costmap, [])
+            for agent in agents:
+                linear, angular = agent.navigator.update(
+                    sim.time_s, agent.working_pose, agent.current_costmap(), DT
+                )
+                sim.command_velocity(agent.name, *agent.guard(linear, angular))
+            sim.step(DT)
+            a, b = (sim.true_pose(name) for name in starts)
+            closest = min(closest, a.distance_to(b))
+        reached = {
+            agent.name: agent.working_pose.distance_to(goals_own_frame[agent.name]) < 0.25
+            for agent in agents
+        }
+        return reached, sim.collision_count(), closest, sim.time_s
+
+
+@pytest.mark.slow
+def test_robots_that_cannot_place_each_other_do_not_touch(plugins):
+    reached, collisions, closest, time_s = drive_pair_unplaced(corridor_between_rooms(1.2), plugins)
+    assert reached == {"bot0": True, "bot1": True}, time_s
+    assert collisions == 0
+    assert closest > 0.24
+
+
+def drive_at_a_standing_robot(plugins: PluginManager) -> tuple[int, float, bool]:
+    """bot0 maps bot1, which stands still, then drives straight at it with the collision
+    monitor on: (contacts, closest centre distance, whether bot1's body was on the map)."""
+    config = FleetConfig()
+    room = corridor_between_rooms(1.2)
+    start = Pose2D(-3.2, 0.0, 0.0)
+    with PyBulletSim(room) as sim:
+        sim.add_robot("bot0", start)
+        sim.add_robot("bot1", Pose2D(-2.4, 0.0, np.pi))
+        agent = build_agent(config, plugins, "bot0", start, known_start=False)
+        static = build_static_costmap(config)
+        sim.step(0.5)
+        for _ in range(10):  # two seconds of sweeps: bot1 is on bot0's map like a wall
+            agent.sense(sim, [])
+            sim.step(0.2)
+        static.update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
+        agent.refresh_costmap(static.costmap, [])
+        cell = static.costmap.spec.world_to_cell(np.array([0.7]), np.array([0.0]))  # its front
+        mapped = bool(static.costmap.cost[cell[0][0], cell[1][0]] == 254)
+        closest = np.inf
+        while sim.time_s < 8.0:
+            agent.sense(sim, [])
+            sim.command_velocity("bot0", *agent.guard(0.2, 0.0))
+            sim.step(DT)
+            closest = min(closest, sim.true_pose("bot0").distance_to(sim.true_pose("bot1")))
+        return sim.collision_count(), closest, mapped
+
+
+def test_a_robot_mapped_like_a_wall_still_stops_the_collision_monitor(plugins):
+    contacts, closest, mapped = drive_at_a_standing_robot(plugins)
+    assert mapped  # the map explains the returns on bot1: only its round outline gives it away
+    assert contacts == 0
+    assert 0.24 < closest < 0.4
