@@ -26,8 +26,9 @@ class LidarSpec:
     mount_height_m : float
         Height of the scan plane above the floor, m.
     ray_start_m : float
-        Distance from the robot centre where rays start, m: just outside the robot's own body so a
-        robot never sees itself.
+        Distance from the robot centre where rays start, m: just outside the robot's own body
+        (0.1 m radius) so a robot never sees itself, and inside ``range_min_m``, so nothing
+        from ``range_min_m`` on is hidden.
     """
 
     beams: int = 360
@@ -36,7 +37,7 @@ class LidarSpec:
     noise_std_m: float = 0.01
     rate_hz: float = 5.0
     mount_height_m: float = 0.12
-    ray_start_m: float = 0.15
+    ray_start_m: float = 0.11
 
     def angles(self) -> np.ndarray:
         """(beams,) float64 beam angles, rad, in [0, 2*pi)."""

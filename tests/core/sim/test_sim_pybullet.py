@@ -89,6 +89,15 @@ def test_lidar_sees_other_robots(room_sim):
     assert scan.ranges[0] == pytest.approx(1.0 - 0.1, abs=0.03)
 
 
+def test_lidar_sees_from_its_range_min_and_never_itself(room_sim):
+    # a wall 0.13 m ahead: between the 0.12 m range_min and anything the body could return
+    room_sim.add_robot("bot0", Pose2D(2.8 - 0.13, 0.0, 0.0))
+    room_sim.step(0.5)
+    ranges = room_sim.latest_scan("bot0").ranges
+    assert ranges[0] == pytest.approx(0.13, abs=0.005)
+    assert np.all(ranges[np.isfinite(ranges)] >= 0.12)  # no beam ends on its own body
+
+
 def test_driving_into_a_wall_counts_one_collision(room_sim):
     room_sim.add_robot("bot0", Pose2D(2.0, 0.0, 0.0))
     room_sim.step(0.5)
