@@ -145,8 +145,9 @@ class FleetMission:
         the identity with known start poses, the first robot's true start when a merger
         estimates the frames.
 
-    Robots whose map is not merged yet explore their own map alone (:class:`SoloExploration`);
-    when the merger places a map, its robot joins the coordinated exploration.
+    Robots whose map is not merged yet explore their own map alone (:class:`SoloExploration`),
+    also while the others serve tasks; when the merger places a map, its robot joins the
+    coordinated exploration, or takes tasks.
     """
 
     def __init__(
@@ -226,9 +227,11 @@ class FleetMission:
                 agent.refresh_costmap(static, others[agent.name])
         self._collect_results(now)
         sensing = all(agent.scans_integrated > 0 for agent in self.agents)
-        exploring = self.phase is MissionPhase.EXPLORING and not self.exploration_paused
-        if exploring and sensing and self.merged is not None:
-            self._decide_when_due(now)
+        if sensing and self.merged is not None and not self.exploration_paused:
+            if self.phase is MissionPhase.EXPLORING:
+                self._decide_when_due(now)
+            elif self.phase is MissionPhase.SERVING:
+                self._decide_solo_when_due(now)  # to be placed, a robot must map what others did
         for bot in self.manual.expired(now):
             wait = self.manual.release_after_s
             logger.info("%s: no teleop command for %.0f s: back to autonomy", bot, wait)
@@ -367,13 +370,13 @@ class FleetMission:
             self.goals[agent.name] = None
             self._returning.discard(agent.name)
 
+    def _decision_due(self, now: float, last_s: float, idle: bool) -> bool:
+        since = now - last_s
+        return since >= self.settings.decision_period_s or (
+            idle and since >= _IDLE_DECISION_INTERVAL_S
+        )
+
     def _decide_when_due(self, now: float) -> None:
-        due = self.settings.decision_period_s
-
-        def ready(last: float, idle: bool) -> bool:
-            since = now - last
-            return since >= due or (idle and since >= _IDLE_DECISION_INTERVAL_S)
-
         merged = [
             agent
             for agent in self.agents
@@ -382,18 +385,23 @@ class FleetMission:
             and agent.name not in self.tasks.disabled
             and agent.name not in self.manual
         ]
-        if merged and ready(self._last_decision_s, any(self.goals[a.name] is None for a in merged)):
+        idle = any(self.goals[a.name] is None for a in merged)
+        if merged and self._decision_due(now, self._last_decision_s, idle):
             self._decide_shared(now, merged)
-        for agent in self.agents:
-            solo = agent.solo
-            if agent.name in self.tasks.disabled or agent.name in self.manual:
-                continue
-            if solo is not None and ready(solo.last_decision_s, self.goals[agent.name] is None):
-                self._decide_solo(now, agent, solo)
+        self._decide_solo_when_due(now)
         solo_done = all(agent.solo is None or agent.solo.complete for agent in self.agents)
         busy = any(goal is not None for goal in self.goals.values())
         if self._shared_complete and solo_done and not busy:
             self._finish_exploration(now)
+
+    def _decide_solo_when_due(self, now: float) -> None:
+        """Robots not merged yet explore their own maps, in every phase that decides."""
+        for agent in self.agents:
+            solo = agent.solo
+            if solo is None or agent.name in self.tasks.disabled or agent.name in self.manual:
+                continue
+            if self._decision_due(now, solo.last_decision_s, self.goals[agent.name] is None):
+                self._decide_solo(now, agent, solo)
 
     def _decide_shared(self, now: float, agents: list[RobotAgent]) -> None:
         assert self.merged is not None

@@ -168,3 +168,32 @@ def test_a_robot_not_merged_yet_decides_on_its_map_after_the_map_grew(plugins):
         assert mission.goals["bot1"] is not None
     finally:
         setup.close()
+
+
+def test_robots_not_placed_yet_explore_while_the_fleet_serves(plugins):
+    """Serving from the start (`fleetd serve` without --explore-first) with the `overlap`
+    merger: tasks are in the anchor's frame, so a robot not placed yet can take none; it maps
+    on its own, or it would never overlap the others' map enough to be placed."""
+    config = FleetConfig().with_overrides(
+        {
+            "world.name": "office",
+            "world.size_m": 10.0,
+            "world.seed": 3,
+            "robots.count": 3,
+            "merging.merger": "overlap",
+        },
+        source="test",
+    )
+    setup = build_exploration(config, plugins, explore=False, serve_tasks=True)
+    try:
+        mission = setup.mission
+        mission.run_for(30.0)
+        assert mission.phase is MissionPhase.SERVING
+        for name in ("bot1", "bot2"):
+            agent = mission.agent(name)
+            assert not agent.merged
+            assert agent.path_length_m > 3.0
+            assert agent.solo is not None and agent.solo.last_decision_s > 0.0
+        assert mission.agent("bot0").path_length_m < 0.5  # no task: the anchor stays put
+    finally:
+        setup.close()
