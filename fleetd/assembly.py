@@ -20,6 +20,7 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
 from fleetd.core.localization.pose_source import make_pose_source
 from fleetd.core.mapping.logodds_map import LogOddsMap
+from fleetd.core.merging.warp import covering_spec, transformed_bounds
 from fleetd.core.metrics.coverage import CoverageReference
 from fleetd.core.metrics.map_agreement import MapAgreementReference
 from fleetd.core.navigation.collision_monitor import CollisionMonitorSettings
@@ -65,6 +66,8 @@ class ExplorationSetup:
     agents: list[RobotAgent]
     mission: FleetMission
     starts: list[Pose2D]
+    bounds: GridSpec
+    """The world's extent in the shared map frame: where task goals may lie."""
 
     def close(self) -> None:
         """Release the simulation."""
@@ -327,10 +330,13 @@ def build_exploration(
         ),
         world.spec,
     )
+    # the shared frame is the world's with known start poses, else bot0's start pose
+    shared_frame_in_world = None if known_starts else starts[0]
+    bounds = world_bounds_in_shared_frame(world.spec, shared_frame_in_world)
     static_costmap = build_static_costmap(config)
     static_costmap.filters = filters
     if not explore:
-        static_costmap.min_extent = world.spec  # tasks may lie beyond the map built so far
+        static_costmap.min_extent = bounds  # tasks may lie beyond the map built so far
     exploration = config.exploration
     strategy_name = config.exploration.strategy
     allocator_name = config.allocation.allocator
@@ -356,7 +362,7 @@ def build_exploration(
         map_reference=MapAgreementReference(
             world.occupied_mask() | world.unknown_mask(), world.spec
         ),
-        shared_frame_in_world=None if known_starts else starts[0],
+        shared_frame_in_world=shared_frame_in_world,
         blacklist=GoalBlacklist(
             exploration.blacklist_radius_m,
             exploration.blacklist_ttl_s,
@@ -371,7 +377,15 @@ def build_exploration(
         sim.wall_body_count,
         len(agents),
     )
-    return ExplorationSetup(config, world, sim, agents, mission, starts)
+    return ExplorationSetup(config, world, sim, agents, mission, starts, bounds)
+
+
+def world_bounds_in_shared_frame(world: GridSpec, frame_in_world: Pose2D | None) -> GridSpec:
+    """The world's extent as a grid of the shared map frame (``frame_in_world`` None: the
+    world's own frame), covering its rotated corners."""
+    if frame_in_world is None:
+        return world
+    return covering_spec([transformed_bounds(world, frame_in_world.inverse())], world.resolution)
 
 
 def build_task_service(
@@ -389,7 +403,7 @@ def build_task_service(
         setup.mission,
         store,
         plugins.create_allocator(config),
-        setup.world.spec,
+        setup.bounds,
         ServiceSettings(
             max_attempts=tasks.max_attempts,
             allocation_period_s=tasks.allocation_period_s,

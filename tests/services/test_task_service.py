@@ -64,7 +64,7 @@ async def _serve(plugins, tmp_path, overrides=None, faults=None, tasks=3, seed=0
         setup.mission,
         store,
         plugins.create_allocator(config),
-        setup.world.spec,
+        setup.bounds,
         ServiceSettings(max_attempts=3, max_robot_failures=1),
         faults,
         setup.sim.stick,
@@ -172,6 +172,33 @@ async def test_bad_goals_are_refused_and_change_nothing(plugins, tmp_path):
         with pytest.raises(TaskError, match="finite"):
             await service.submit(float("nan"), 0.0)
         assert sum((await store.counts()).values()) == 1
+    finally:
+        await store.close()
+        setup.close()
+
+
+async def test_with_unknown_start_poses_goals_are_checked_in_bot0s_frame(plugins, tmp_path):
+    """With the `overlap` merger the map frame is bot0's start pose: a goal is inside the map
+    when the world holds it there, not when the world's own frame does."""
+    setup, store, service, _ = await _serve(
+        plugins, tmp_path, overrides={"merging.merger": "overlap"}, tasks=0
+    )
+    try:
+        anchor = setup.starts[0]
+        world = setup.world.spec
+        # free world points, in bot0's frame, that lie outside the world's own extent
+        places = anchor.inverse().transform_points(_goals(setup, 40, seed=1))
+        outside_own = [
+            (float(x), float(y)) for x, y in places if not world.contains_point(float(x), float(y))
+        ]
+        assert outside_own  # the start pose moves and turns the frame
+        x, y = outside_own[0]
+        task = await service.submit(x, y)
+        assert task.status is TaskStatus.PENDING
+        # the world's far corner, in bot0's frame, stays outside
+        far = anchor.inverse().transform_points(np.array([[world.extent[1] + 10.0, 0.0]]))[0]
+        with pytest.raises(TaskError, match="outside the map"):
+            await service.submit(float(far[0]), float(far[1]))
     finally:
         await store.close()
         setup.close()
