@@ -125,6 +125,14 @@ def round_body_returns(
 
 
 @numba.njit(cache=True, nogil=True)
+def _smaller_scatter(suu: float, svv: float, suv: float) -> float:
+    """The smaller eigenvalue of the scatter matrix ``[[suu, suv], [suv, svv]]`` of centred
+    points: their sum of squared distances from their best straight line."""
+    smaller = 0.5 * (suu + svv) - np.sqrt((0.5 * (suu - svv)) ** 2 + suv * suv)
+    return max(smaller, 0.0)
+
+
+@numba.njit(cache=True, nogil=True)
 def _line_sse(x: np.ndarray, y: np.ndarray, first: int, end: int) -> float:
     """Sum of squared distances of points ``[first, end)`` from their best straight line."""
     count = end - first
@@ -136,8 +144,7 @@ def _line_sse(x: np.ndarray, y: np.ndarray, first: int, end: int) -> float:
         suu += u * u
         svv += v * v
         suv += u * v
-    smaller = 0.5 * (suu + svv) - np.sqrt((0.5 * (suu - svv)) ** 2 + suv * suv)
-    return max(smaller, 0.0)
+    return _smaller_scatter(suu, svv, suv)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -184,8 +191,7 @@ def _arc_is_round(
         sse += gap * gap
     if sse > max_rms * max_rms * count:
         return False
-    smaller = 0.5 * (suu + svv) - np.sqrt((0.5 * (suu - svv)) ** 2 + suv * suv)
-    if max(smaller, 0.0) < min_line_ratio * min_line_ratio * sse:
+    if _smaller_scatter(suu, svv, suv) < min_line_ratio * min_line_ratio * sse:
         return False
     # the corner candidate: the point farthest from the chord; each side keeps 3 points
     chord_x, chord_y = x[-1] - x[0], y[-1] - y[0]

@@ -7,6 +7,7 @@ import pytest
 
 from fleetd.assembly import build_agent, build_static_costmap
 from fleetd.config import FleetConfig
+from fleetd.core.costmap.values import LETHAL_OBSTACLE
 from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
@@ -154,7 +155,7 @@ def drive_at_a_standing_robot(plugins: PluginManager) -> tuple[int, float, bool]
         static.update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
         agent.refresh_costmap(static.costmap, [])
         cell = static.costmap.spec.world_to_cell(np.array([0.7]), np.array([0.0]))  # its front
-        mapped = bool(static.costmap.cost[cell[0][0], cell[1][0]] == 254)
+        mapped = bool(static.costmap.cost[cell[0][0], cell[1][0]] == LETHAL_OBSTACLE)
         closest = np.inf
         while sim.time_s < 8.0:
             agent.sense(sim, [])
