@@ -11,11 +11,11 @@ import numpy as np
 
 from fleetd.core.costmap.values import (
     INSCRIBED_INFLATED_OBSTACLE,
-    LETHAL_OBSTACLE,
     MAX_NON_OBSTACLE,
     NO_INFORMATION,
 )
 from fleetd.core.geometry import Pose2D, wrap_angle
+from fleetd.core.navigation.cost_probe import arc_collides, furthest_visible
 from fleetd.core.navigation.path import cumulative_length, resample_polyline
 
 if TYPE_CHECKING:
@@ -164,8 +164,9 @@ class RegulatedPurePursuit:
                 settings.max_lookahead_m,
             )
         )
-        carrot = self._carrot(pose, lookahead)
+        carrot = self._visible_carrot(pose, lookahead, costmap)
         dx, dy = carrot[0] - pose.x, carrot[1] - pose.y
+        carrot_distance = math.hypot(dx, dy)
         cos_t, sin_t = math.cos(pose.theta), math.sin(pose.theta)
         local_x, local_y = cos_t * dx + sin_t * dy, -sin_t * dx + cos_t * dy
         bearing = math.atan2(local_y, local_x)
@@ -196,7 +197,9 @@ class RegulatedPurePursuit:
         if abs(angular) > settings.max_angular_radps:
             scale = settings.max_angular_radps / abs(angular)
             linear, angular = linear * scale, angular * scale
-        if self._arc_collides(pose, linear, angular, costmap, remaining):
+        # a carrot nearer than the lookahead (a bend, the path's end) also ends the check
+        horizon = min(remaining, carrot_distance) if carrot_distance < lookahead else remaining
+        if self._arc_collides(pose, linear, angular, costmap, horizon):
             # pure pursuit cuts corners: turn towards the carrot in place, or replan if aligned
             if abs(bearing) < _ALIGNED_RAD:
                 return self._stop(FollowStatus.BLOCKED, remaining)
@@ -222,11 +225,20 @@ class RegulatedPurePursuit:
         distances = np.hypot(window[:, 0] - pose.x, window[:, 1] - pose.y)
         self._index += int(np.argmin(distances))
 
-    def _carrot(self, pose: Pose2D, lookahead: float) -> np.ndarray:
+    def _visible_carrot(self, pose: Pose2D, lookahead: float, costmap: Costmap) -> np.ndarray:
+        """The point the robot steers at: the first path point ``lookahead`` away or more, or
+        the furthest path point before it that a straight line from the robot reaches without
+        crossing an obstacle's inscribed cost.
+
+        Pure pursuit cuts corners: where the path bends round a wall's end, the usual carrot
+        lies behind the wall and every arc towards it runs into the wall. A nearer carrot that
+        the robot can see keeps it on the path up to the bend, where it turns in place."""
         ahead = self._path[self._index :]
         distances = np.hypot(ahead[:, 0] - pose.x, ahead[:, 1] - pose.y)
         beyond = np.nonzero(distances >= lookahead)[0]
-        return ahead[beyond[0]] if len(beyond) else ahead[-1]
+        last = int(beyond[0]) if len(beyond) else len(ahead) - 1
+        visible = furthest_visible(costmap, pose, ahead, last)
+        return ahead[visible if visible >= 0 else last]
 
     def _path_cells_ahead(self, costmap: Costmap, start_m: float, stop_m: float) -> np.ndarray:
         origin = self._arc[self._index]
@@ -237,43 +249,20 @@ class RegulatedPurePursuit:
         return costmap.cost[rows[inside], cols[inside]]
 
     def _arc_collides(
-        self, pose: Pose2D, linear: float, angular: float, costmap: Costmap, remaining_m: float
+        self, pose: Pose2D, linear: float, angular: float, costmap: Costmap, horizon_m: float
     ) -> bool:
         """Nav2 RPP's collision check: would driving the command for ``collision_check_time_s``
-        (and at least ``_MIN_CHECK_M`` of travel) bring the robot's centre into collision?
+        (and at least ``_MIN_CHECK_M`` of travel) bring the robot's centre into collision (by
+        the rule of :mod:`~fleetd.core.navigation.cost_probe`)?
 
-        The check stops at the path's end (``remaining_m`` ahead): the robot stops there, so a
-        wall just beyond a goal must not block the approach to it. From free space, any
-        inscribed or lethal cell on the arc is a collision. A robot already in inscribed cost
-        may only take an arc that leads out of it without touching a lethal cell, so it never
-        slides along a wall."""
+        The check stops ``horizon_m`` ahead, at the path's end or at a carrot nearer than the
+        lookahead: the robot stops at the end and turns at such a carrot, so a wall just
+        beyond either must not block the approach to it."""
         if abs(linear) < 1e-4:
             return False
         travel = max(abs(linear) * self.settings.collision_check_time_s, _MIN_CHECK_M)
-        travel = min(travel, max(remaining_m, costmap.spec.resolution))
-        steps = max(2, int(np.ceil(travel / (0.5 * costmap.spec.resolution))))
-        arc = np.linspace(0.0, travel, steps + 1)[1:] * np.sign(linear)
-        if abs(angular) < 1e-6:
-            x = pose.x + arc * math.cos(pose.theta)
-            y = pose.y + arc * math.sin(pose.theta)
-        else:
-            radius = linear / angular
-            heading = pose.theta + arc / radius
-            x = pose.x + radius * (np.sin(heading) - math.sin(pose.theta))
-            y = pose.y - radius * (np.cos(heading) - math.cos(pose.theta))
-        rows, cols = costmap.spec.world_to_cell(x, y)
-        inside = costmap.spec.contains(rows, cols)
-        costs = costmap.cost[rows[inside], cols[inside]]
-        if costmap.unknown_traversable:
-            costs = np.where(costs == NO_INFORMATION, 0, costs)
-        if costs.size == 0:
-            return False
-        row, col = costmap.spec.world_to_cell(pose.x, pose.y)
-        here = int(costmap.cost[row, col]) if costmap.spec.contains(row, col) else 0
-        blocked = costs >= INSCRIBED_INFLATED_OBSTACLE
-        if here < INSCRIBED_INFLATED_OBSTACLE or here == NO_INFORMATION:
-            return bool(blocked.any())
-        return bool((costs >= LETHAL_OBSTACLE).any() or blocked.all())
+        travel = min(travel, max(horizon_m, costmap.spec.resolution))
+        return arc_collides(costmap, pose, linear, angular, travel)
 
     def _blocked_ahead(self, costmap: Costmap) -> bool:
         costs = self._path_cells_ahead(
