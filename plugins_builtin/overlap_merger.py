@@ -38,6 +38,7 @@ _MERGER_OPTIONS: dict[str, Any] = {
     "refine_growth": 0.05,
     "drop_ratio": 0.7,
     "replace_after": 2,
+    "anchor_fallback": True,
 }
 """Merger options and their defaults; every OverlapOptions field is an option too."""
 
@@ -52,6 +53,7 @@ class _RobotState:
     searched_known: int = 0
     calls_since_search: int = 0
     refined_known: int = 0
+    refined_epoch: int = 0
     collapses: int = 0
     contradicted: bool = False
 
@@ -69,6 +71,14 @@ class OverlapMerger:
     again against the others, and re-placed only if that search accepts a new transform. The
     ``frame_in_world`` of the maps it is given is ignored: estimating it is the point.
 
+    Placement errors add up: a robot placed a degree off puts its walls a degree off in the
+    fusion, the next robot placed against that part inherits the error, and a later robot
+    whose map spans both parts fits neither (a maze, 8 robots: one robot's map covered the
+    whole maze and still never matched). So an unplaced robot the fusion rejects is also
+    matched against the anchor's map alone, whose frame is exact (``anchor_fallback``), and
+    every placed robot is refined again whenever another robot is placed or re-placed, not
+    only when its own map grows: the fusion it was placed against has changed.
+
     Parameters
     ----------
     options : mapping, optional
@@ -78,7 +88,8 @@ class OverlapMerger:
         ``refine_growth`` (refine a placed robot once its map grew by this fraction),
         ``drop_ratio`` (keep the old transform when a refined score falls below this fraction
         of the accepted score), ``replace_after`` (search globally again after this many such
-        collapses in a row; 0: never), and any
+        collapses in a row; 0: never), ``anchor_fallback`` (match an unplaced robot the fusion
+        rejects against the anchor's map alone too), and any
         :class:`~fleetd.core.merging.overlap.OverlapOptions` field.
 
     Attributes
@@ -106,6 +117,7 @@ class OverlapMerger:
         self.refine_growth = float(settings["refine_growth"])
         self.drop_ratio = float(settings["drop_ratio"])
         self.replace_after = int(settings["replace_after"])
+        self.anchor_fallback = bool(settings["anchor_fallback"])
         if not self.free_log_odds < 0.0 < self.occupied_log_odds:
             raise ValueError(
                 "overlap: need free_log_odds < 0 < occupied_log_odds, got "
@@ -126,6 +138,8 @@ class OverlapMerger:
         self._robots: dict[str, _RobotState] = {}
         self.global_searches = 0
         self.replacements = 0
+        self._placements = 0
+        """Placements and re-placements so far: the fusion's version, for refinement."""
 
     def merge(self, maps: Sequence[RobotMap]) -> MergedMap:
         """Fuse the anchor and every robot placed so far; try to place the others.
@@ -151,10 +165,12 @@ class OverlapMerger:
             state = self._robots[robot_map.name]
             if state.frame is not None:
                 changed |= self._refine(robot_map, state, state.frame, ordered, merged)
+        placed = sum(self._robots[robot_map.name].frame is not None for robot_map in ordered)
         for robot_map in ordered[1:]:
             state = self._robots[robot_map.name]
             if state.frame is None:
-                changed |= self._search(robot_map, state, merged)
+                anchor_map = ordered[0] if self.anchor_fallback and placed > 1 else None
+                changed |= self._search(robot_map, state, merged, anchor_map)
         if changed:
             merged = self._fuse(ordered)
         scores = {name: self._robots[name].score for name in names}
@@ -180,8 +196,15 @@ class OverlapMerger:
             free_log_odds=self.free_log_odds,
         )
 
-    def _search(self, robot_map: RobotMap, state: _RobotState, merged: MergedMap) -> bool:
-        """Global search for an unplaced robot when its map grew enough or it waited enough."""
+    def _search(
+        self,
+        robot_map: RobotMap,
+        state: _RobotState,
+        merged: MergedMap,
+        anchor_map: RobotMap | None = None,
+    ) -> bool:
+        """Global search for an unplaced robot when its map grew enough or it waited enough:
+        against the fusion, then (when given) against the anchor's map alone."""
         known = int(robot_map.observed.sum())
         state.calls_since_search += 1
         due = (
@@ -193,6 +216,18 @@ class OverlapMerger:
             return False
         state.searched_known, state.calls_since_search = max(known, 1), 0
         result = self._global_match(robot_map, merged)
+        if not result.accepted and anchor_map is not None:
+            alone = self._global_match(robot_map, anchor_map)
+            if alone.accepted:
+                logger.info(
+                    "overlap: %s fits the anchor %s (score %.3f) but not the fusion (score "
+                    "%.3f): the other placements disagree with it",
+                    robot_map.name,
+                    anchor_map.name,
+                    alone.score,
+                    result.score,
+                )
+                result = alone
         state.score = result.score
         if not result.accepted or result.frame is None:
             logger.debug(
@@ -204,7 +239,8 @@ class OverlapMerger:
             )
             return False
         state.frame, state.accepted_score = result.frame, result.score
-        state.refined_known = known
+        self._placements += 1
+        state.refined_known, state.refined_epoch = known, self._placements
         logger.info(
             "overlap: placed %s at (%.3f m, %.3f m, %.2f deg), score %.3f, rival %.3f",
             robot_map.name,
@@ -224,11 +260,13 @@ class OverlapMerger:
         ordered: list[RobotMap],
         merged: MergedMap,
     ) -> bool:
-        """Local search around a placed robot's ``frame``, against the other placed robots."""
+        """Local search around a placed robot's ``frame``, against the other placed robots, when
+        its map grew enough or another robot was placed since its last refinement."""
         known = int(robot_map.observed.sum())
-        if known < (1.0 + self.refine_growth) * state.refined_known:
+        grown = known >= (1.0 + self.refine_growth) * state.refined_known
+        if not grown and state.refined_epoch == self._placements:
             return False
-        state.refined_known = known
+        state.refined_known, state.refined_epoch = known, self._placements
         others = [
             (other, placed)
             for other in ordered
@@ -288,6 +326,8 @@ class OverlapMerger:
             return False  # found again where it was: the placement stands
         state.frame, state.contradicted = result.frame, False
         self.replacements += 1
+        self._placements += 1
+        state.refined_epoch = self._placements
         logger.warning(
             "overlap: re-placed %s from (%.3f m, %.3f m, %.2f deg) to (%.3f m, %.3f m, %.2f deg), "
             "score %.3f, rival %.3f: the maps no longer fitted the old placement (score %.3f)",

@@ -108,7 +108,9 @@ def test_an_unmatched_robot_is_never_placed_and_explores_alone():
         assert "bot2" not in merged.frames
         assert set(merged.frames) == {"bot0", "bot1"}
         assert "bot2" in merged.scores  # its latest (rejected) score is still reported
-    assert merger.global_searches == 4  # bot1 once, then bot2 on every call (retry_every=1)
+    # bot1 once, then bot2 on every call (retry_every=1), from the second call on (two robots
+    # placed) against the anchor alone as well
+    assert merger.global_searches == 1 + 3 + 2
 
 
 def test_global_search_waits_for_growth_or_the_retry_period():
@@ -178,6 +180,47 @@ def test_a_placement_the_growing_maps_contradict_is_searched_again_and_corrected
     rotation, translation = errors(merged.frames["bot1"], TRUTH1)
     assert rotation < 2.0 and translation < 4.0, (rotation, translation)
     assert merged.scores["bot1"] >= 0.8
+
+
+START2 = Pose2D(-0.5, -0.5, -2.0)
+
+
+def test_a_robot_the_fusion_rejects_is_placed_against_the_anchor_alone(caplog):
+    bot0, bot1 = office_maps(60)
+    bot2 = robot_map("bot2", drive("office", 3, START2, (-0.5, -0.2), 3.5, 60, rng(14)))
+    # bot1 is placed, then its map goes bad where bot2 will look: walls every 0.5 m across
+    # free space (as the walls of a robot placed a few degrees off cross the others' rooms)
+    strict = OverlapMerger({"anchor_fallback": False})
+    merger = OverlapMerger()
+    for each in (strict, merger):
+        assert "bot1" in each.merge([bot0, bot1]).frames
+    log_odds = bot1.log_odds.copy()
+    phantom = (np.indices(log_odds.shape)[1] % 10 == 0) & bot1.observed & (log_odds < 0.0)
+    log_odds[phantom] = 3.5
+    bad = RobotMap("bot1", log_odds, bot1.observed, bot1.spec, None)
+    assert "bot2" not in strict.merge([bot0, bad, bot2]).frames
+    with caplog.at_level(logging.INFO, logger="plugins_builtin.overlap_merger"):
+        merged = merger.merge([bot0, bad, bot2])
+    assert "fits the anchor bot0" in caplog.text
+    rotation, translation = errors(merged.frames["bot2"], START0.inverse().compose(START2))
+    assert rotation < 2.0 and translation < 4.0, (rotation, translation)
+
+
+def test_every_placed_robot_is_refined_again_when_another_is_placed():
+    bot0, bot1 = office_maps(60)
+    bot2 = robot_map("bot2", drive("office", 3, START2, (-0.5, -0.2), 3.5, 60, rng(14)))
+    merger = OverlapMerger()
+    merger.merge([bot0, bot1])
+    state = merger._robots["bot1"]
+    merger.merge([bot0, bot1])  # nothing grew, nobody new: no refinement
+    assert state.refined_epoch == merger._placements
+    merger.merge([bot0, bot1, bot2])  # bot2 is placed
+    assert "bot2" in merger.merge([bot0, bot1, bot2]).frames  # and bot1 refined against it
+    assert state.refined_epoch == merger._placements == 2
+
+
+def rng(seed: int) -> np.random.Generator:
+    return np.random.default_rng(seed)
 
 
 def test_options_are_checked_and_unknown_ones_named():
