@@ -16,7 +16,11 @@ from fleetd.core.navigation.collision_monitor import (
     limit_twist,
     points_in_body_frame,
 )
-from fleetd.core.navigation.round_bodies import RoundBodySettings, round_body_returns
+from fleetd.core.navigation.round_bodies import (
+    RoundBodySettings,
+    body_centres,
+    round_body_returns,
+)
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.filters import CostmapFilters
@@ -125,6 +129,7 @@ class RobotAgent:
     _scan_points_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     _scan_returns_map: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     _body_sightings: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    _body_centres: list[tuple[float, np.ndarray]] = field(default_factory=list)
     trajectory_error: TrajectoryError = field(default_factory=TrajectoryError)
 
     def __post_init__(self) -> None:
@@ -255,8 +260,14 @@ class RobotAgent:
         self._body_sightings = [
             (stamp, seen) for stamp, seen in self._body_sightings if stamp > held_since
         ]
+        self._body_centres = [
+            (stamp, centres) for stamp, centres in self._body_centres if stamp > held_since
+        ]
         if on_body.any():
             self._body_sightings.append((scan.stamp_s, points[on_body]))
+            sensor = (self.map_pose.x, self.map_pose.y)
+            radius = self.collision_monitor.footprint_radius_m
+            self._body_centres.append((scan.stamp_s, body_centres(points, on_body, sensor, radius)))
         if self.static_costmap is None:
             novel = ~on_body
         else:
@@ -302,9 +313,20 @@ class RobotAgent:
 
     def refresh_costmap(self, static: Costmap, others_xy: list[tuple[float, float]]) -> Costmap:
         """Compose the robot's costmap: a static costmap of its working frame, its own marks,
-        and the other robots (shared-frame positions; ignored until the robot is merged)."""
+        and the other robots (shared-frame positions; ignored until the robot is merged).
+
+        Round bodies sighted in the last ``round_bodies.hold_s`` are put in like the robots
+        it knows of: a robot whose position it does not know would otherwise be only its
+        outline's marks, and plans would pass it closer than the collision monitor allows,
+        which then holds the robot back for good.
+        """
         pose = self.working_pose
-        others = others_xy if self.merged else []
+        others = list(others_xy) if self.merged else []
+        if self._body_centres:
+            centres = np.concatenate([centres for _, centres in self._body_centres])
+            if self.frame_in_shared is not None:
+                centres = self.frame_in_shared.transform_points(centres)
+            others.extend((float(x), float(y)) for x, y in centres)
         self.static_costmap = static
         self._costmap_snapshot = self.costmap.compose(static, (pose.x, pose.y), others)
         return self._costmap_snapshot

@@ -277,3 +277,36 @@ def _round_bodies_kernel(
             for k in range(beams):
                 on_body[(start + k) % count] = True
     return on_body
+
+
+def body_centres(
+    points_xy: np.ndarray, on_body: np.ndarray, sensor_xy: tuple[float, float], radius_m: float
+) -> np.ndarray:
+    """Centres of the round bodies some returns of a sweep lie on.
+
+    Parameters
+    ----------
+    points_xy : (N, 2) float
+        The sweep's returns in beam order, m.
+    on_body : (N,) bool
+        Which of them lie on round bodies; each run of consecutive ones is one body.
+    sensor_xy : (float, float)
+        Where the sweep was taken from, in the frame of ``points_xy``.
+    radius_m : float
+        The bodies' radius, m.
+
+    Returns
+    -------
+    (K, 2) float64
+        One centre per run: ``radius_m`` beyond the run's mean, seen from the sensor. The mean
+        of a visible arc lies less than a radius in front of the true centre, so the estimate
+        lies a little beyond it, by under a third of the radius for an arc of +-80 deg.
+    """
+    marked = np.flatnonzero(on_body)
+    if marked.size == 0:
+        return np.zeros((0, 2))
+    runs = np.split(marked, np.flatnonzero(np.diff(marked) > 1) + 1)
+    means = np.array([points_xy[run].mean(axis=0) for run in runs])
+    rays = means - np.asarray(sensor_xy, dtype=np.float64)
+    rays /= np.maximum(np.hypot(rays[:, 0], rays[:, 1]), 1e-9)[:, None]
+    return means + radius_m * rays

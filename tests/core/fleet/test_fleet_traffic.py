@@ -7,7 +7,7 @@ import pytest
 
 from fleetd.assembly import build_agent, build_static_costmap
 from fleetd.config import FleetConfig
-from fleetd.core.costmap.values import LETHAL_OBSTACLE
+from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE
 from fleetd.core.fleet.traffic import TrafficManager
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
@@ -170,3 +170,89 @@ def test_a_robot_mapped_like_a_wall_still_stops_the_collision_monitor(plugins):
     assert mapped  # the map explains the returns on bot1: only its round outline gives it away
     assert contacts == 0
     assert 0.24 < closest < 0.4
+
+
+def open_room() -> OccupancyMap:
+    """A 3.6 m x 2.6 m room, 0.2 m walls."""
+    width, height = round(4.0 / RES), round(3.0 / RES)
+    solid = np.ones((height, width), dtype=bool)
+    solid[4:-4, 4:-4] = False
+    return OccupancyMap.from_solid(solid, GridSpec(RES, -2.0, -1.5, width, height))
+
+
+def drive_side_by_side(plugins: PluginManager, limit_s: float = 30.0):
+    """Two robots that do not know where each other are, 0.27 m apart, each seeing the other
+    1 rad to its left, each sent 1.2 m ahead and 0.4 m to its right: a path that passes the
+    other robot's outline as close as a wall's would bring the bodies within the collision
+    monitor's margin, and the monitor would hold both back for good."""
+    config = FleetConfig()
+    starts = {
+        "bot0": Pose2D(0.0, 0.0, 0.0),
+        "bot1": Pose2D(0.27 * np.cos(1.0), 0.27 * np.sin(1.0), np.pi),
+    }
+    goal_own_frame = Pose2D(1.2, -0.4, 0.0)
+    closest = np.inf
+    with PyBulletSim(open_room()) as sim:
+        agents, statics = [], {}
+        for name, start in starts.items():
+            sim.add_robot(name, start)
+            agents.append(build_agent(config, plugins, name, start, known_start=False))
+            statics[name] = build_static_costmap(config)
+        sim.step(0.5)
+        for agent in agents:
+            agent.sense(sim, [])
+            agent.navigator.start(goal_own_frame, sim.time_s, agent.working_pose)
+        while sim.time_s < limit_s and any(a.navigator.active for a in agents):
+            for agent in agents:
+                agent.sense(sim, [])
+                if round(sim.time_s / DT) % 10 == 0 or agent.static_costmap is None:
+                    statics[agent.name].update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
+                agent.refresh_costmap(statics[agent.name].costmap, [])
+            for agent in agents:
+                linear, angular = agent.navigator.update(
+                    sim.time_s, agent.working_pose, agent.current_costmap(), DT
+                )
+                sim.command_velocity(agent.name, *agent.guard(linear, angular))
+            sim.step(DT)
+            a, b = (sim.true_pose(name) for name in starts)
+            closest = min(closest, a.distance_to(b))
+        reached = {
+            agent.name: agent.working_pose.distance_to(goal_own_frame) < 0.25 for agent in agents
+        }
+        return reached, sim.collision_count(), closest, sim.time_s
+
+
+@pytest.mark.slow
+def test_robots_that_cannot_place_each_other_plan_round_each_other_not_into_a_standoff(plugins):
+    reached, collisions, closest, time_s = drive_side_by_side(plugins)
+    assert reached == {"bot0": True, "bot1": True}, time_s  # before: both held for good
+    assert time_s < 20.0
+    assert collisions == 0
+    assert closest > 0.24
+
+
+def test_a_round_body_in_sight_enters_the_costmap_like_a_robot_known_to_be_there(plugins):
+    config = FleetConfig()
+    start = Pose2D(-3.2, 0.0, 0.0)
+    with PyBulletSim(corridor_between_rooms(1.2)) as sim:
+        sim.add_robot("bot0", start)
+        sim.add_robot("bot1", Pose2D(-2.4, 0.0, np.pi))  # 0.8 m ahead, its face at 0.695 m
+        agent = build_agent(config, plugins, "bot0", start, known_start=False)
+        static = build_static_costmap(config)
+        sim.step(0.5)
+        agent.sense(sim, [])
+        static.update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
+        with_bodies = agent.refresh_costmap(static.costmap, [])
+        outline_only = agent.costmap.compose(static.costmap, (0.0, 0.0), [])
+        spec = with_bodies.spec
+
+        def cost(costmap, x: float) -> int:
+            row, col = spec.world_to_cell(x, 0.0)
+            return int(costmap.cost[row, col])
+
+        # 0.145 m short of bot1's face: a plan may pass there if bot1 is only its outline, and
+        # the collision monitor (footprint + 0.05 m) would then stop the robot
+        assert cost(outline_only, 0.55) < INSCRIBED_INFLATED_OBSTACLE
+        assert cost(with_bodies, 0.55) >= INSCRIBED_INFLATED_OBSTACLE
+        assert cost(with_bodies, 0.8) == LETHAL_OBSTACLE
+        assert cost(with_bodies, 0.3) < INSCRIBED_INFLATED_OBSTACLE  # the robot is not walled in

@@ -9,7 +9,11 @@ import pytest
 
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
-from fleetd.core.navigation.round_bodies import RoundBodySettings, round_body_returns
+from fleetd.core.navigation.round_bodies import (
+    RoundBodySettings,
+    body_centres,
+    round_body_returns,
+)
 from fleetd.core.sim.pybullet_sim import PyBulletSim
 from fleetd.core.world.occupancy_map import OccupancyMap
 
@@ -104,3 +108,24 @@ def test_a_robot_in_pybullet_is_found_and_the_room_walls_are_not() -> None:
     assert len(points) >= 5
     # every beam found ends on bot1's body (radius 0.1 m), none on the walls
     np.testing.assert_array_less(np.hypot(*(points - np.array([-0.4, 0.3])).T), 0.13)
+
+
+def test_each_run_of_body_returns_gives_one_centre_just_beyond_the_true_one():
+    radius = 0.105
+    sensor = np.array([0.5, -0.2])
+    true_centres = np.array([[1.5, -0.2], [0.5, 0.9]])
+    arcs = []
+    for centre in true_centres:
+        towards = math.atan2(*(sensor - centre)[::-1])
+        angles = towards + np.linspace(-1.3, 1.3, 9)  # the arc facing the sensor
+        arcs.append(centre + radius * np.column_stack((np.cos(angles), np.sin(angles))))
+    wall = np.column_stack((np.linspace(-1.0, 0.0, 5), np.full(5, -1.0)))
+    points = np.vstack([arcs[0], wall, arcs[1]])
+    on_body = np.r_[np.ones(9, bool), np.zeros(5, bool), np.ones(9, bool)]
+    centres = body_centres(points, on_body, tuple(sensor), radius)
+    assert centres.shape == (2, 2)
+    for estimate, truth in zip(centres, true_centres, strict=True):
+        beyond = np.hypot(*(estimate - sensor)) - np.hypot(*(truth - sensor))
+        assert 0.0 <= beyond < radius / 3
+        assert np.hypot(*(estimate - truth)) < radius / 3
+    assert body_centres(points, np.zeros(len(points), bool), tuple(sensor), radius).shape == (0, 2)
