@@ -89,13 +89,16 @@ def test_head_on_meeting_in_a_corridor_resolves_without_contact(plugins, width_m
         assert give_ways >= 1  # too narrow to pass: someone had to give way
 
 
-def drive_pair_unplaced(world: OccupancyMap, plugins: PluginManager, limit_s: float = 120.0):
+def drive_pair_unplaced(
+    world: OccupancyMap,
+    plugins: PluginManager,
+    starts: dict[str, Pose2D],
+    goals_own_frame: dict[str, Pose2D],
+    limit_s: float = 120.0,
+):
     """Both robots drive on their own maps, in their own frames, not knowing where the other
     is (unknown start poses, maps not merged): each maps the other's body like a wall."""
     config = FleetConfig()
-    starts = {"bot0": Pose2D(-1.4, 0.0, 0.0), "bot1": Pose2D(1.4, 0.0, np.pi)}
-    # 3 m ahead, right of the corridor's centre line: where the other robot started
-    goals_own_frame = {"bot0": Pose2D(3.0, -0.25, 0.0), "bot1": Pose2D(3.0, -0.25, 0.0)}
     closest = np.inf
     with PyBulletSim(world) as sim:
         agents, statics = [], {}
@@ -131,7 +134,12 @@ def drive_pair_unplaced(world: OccupancyMap, plugins: PluginManager, limit_s: fl
 
 @pytest.mark.slow
 def test_robots_that_cannot_place_each_other_do_not_touch(plugins):
-    reached, collisions, closest, time_s = drive_pair_unplaced(corridor_between_rooms(1.2), plugins)
+    starts = {"bot0": Pose2D(-1.4, 0.0, 0.0), "bot1": Pose2D(1.4, 0.0, np.pi)}
+    # 3 m ahead, right of the corridor's centre line: where the other robot started
+    goals = {name: Pose2D(3.0, -0.25, 0.0) for name in starts}
+    reached, collisions, closest, time_s = drive_pair_unplaced(
+        corridor_between_rooms(1.2), plugins, starts, goals
+    )
     assert reached == {"bot0": True, "bot1": True}, time_s
     assert collisions == 0
     assert closest > 0.24
@@ -180,51 +188,19 @@ def open_room() -> OccupancyMap:
     return OccupancyMap.from_solid(solid, GridSpec(RES, -2.0, -1.5, width, height))
 
 
-def drive_side_by_side(plugins: PluginManager, limit_s: float = 30.0):
-    """Two robots that do not know where each other are, 0.27 m apart, each seeing the other
-    1 rad to its left, each sent 1.2 m ahead and 0.4 m to its right: a path that passes the
-    other robot's outline as close as a wall's would bring the bodies within the collision
-    monitor's margin, and the monitor would hold both back for good."""
-    config = FleetConfig()
+@pytest.mark.slow
+def test_robots_that_cannot_place_each_other_plan_round_each_other_not_into_a_standoff(plugins):
+    # 0.27 m apart, each seeing the other 1 rad to its left, each sent 1.2 m ahead and 0.4 m to
+    # its right: a path passing the other's outline as close as a wall's brings the bodies
+    # within the collision monitor's margin, and the monitor would hold both back for good
     starts = {
         "bot0": Pose2D(0.0, 0.0, 0.0),
         "bot1": Pose2D(0.27 * np.cos(1.0), 0.27 * np.sin(1.0), np.pi),
     }
-    goal_own_frame = Pose2D(1.2, -0.4, 0.0)
-    closest = np.inf
-    with PyBulletSim(open_room()) as sim:
-        agents, statics = [], {}
-        for name, start in starts.items():
-            sim.add_robot(name, start)
-            agents.append(build_agent(config, plugins, name, start, known_start=False))
-            statics[name] = build_static_costmap(config)
-        sim.step(0.5)
-        for agent in agents:
-            agent.sense(sim, [])
-            agent.navigator.start(goal_own_frame, sim.time_s, agent.working_pose)
-        while sim.time_s < limit_s and any(a.navigator.active for a in agents):
-            for agent in agents:
-                agent.sense(sim, [])
-                if round(sim.time_s / DT) % 10 == 0 or agent.static_costmap is None:
-                    statics[agent.name].update_from_map(agent.mapper.occupancy(), agent.mapper.spec)
-                agent.refresh_costmap(statics[agent.name].costmap, [])
-            for agent in agents:
-                linear, angular = agent.navigator.update(
-                    sim.time_s, agent.working_pose, agent.current_costmap(), DT
-                )
-                sim.command_velocity(agent.name, *agent.guard(linear, angular))
-            sim.step(DT)
-            a, b = (sim.true_pose(name) for name in starts)
-            closest = min(closest, a.distance_to(b))
-        reached = {
-            agent.name: agent.working_pose.distance_to(goal_own_frame) < 0.25 for agent in agents
-        }
-        return reached, sim.collision_count(), closest, sim.time_s
-
-
-@pytest.mark.slow
-def test_robots_that_cannot_place_each_other_plan_round_each_other_not_into_a_standoff(plugins):
-    reached, collisions, closest, time_s = drive_side_by_side(plugins)
+    goals = {name: Pose2D(1.2, -0.4, 0.0) for name in starts}
+    reached, collisions, closest, time_s = drive_pair_unplaced(
+        open_room(), plugins, starts, goals, limit_s=30.0
+    )
     assert reached == {"bot0": True, "bot1": True}, time_s  # before: both held for good
     assert time_s < 20.0
     assert collisions == 0
