@@ -117,7 +117,11 @@ class OverlapMerger:
         self.refine_growth = float(settings["refine_growth"])
         self.drop_ratio = float(settings["drop_ratio"])
         self.replace_after = int(settings["replace_after"])
-        self.anchor_fallback = bool(settings["anchor_fallback"])
+        self.anchor_fallback = settings["anchor_fallback"]
+        if not isinstance(self.anchor_fallback, bool):
+            raise ValueError(
+                f"overlap: anchor_fallback must be true or false, got {self.anchor_fallback!r}"
+            )
         if not self.free_log_odds < 0.0 < self.occupied_log_odds:
             raise ValueError(
                 "overlap: need free_log_odds < 0 < occupied_log_odds, got "

@@ -232,6 +232,8 @@ def test_options_are_checked_and_unknown_ones_named():
         OverlapMerger({"drop_ratio": 2.0})
     with pytest.raises(ValueError, match="replace_after"):
         OverlapMerger({"replace_after": -1})
+    with pytest.raises(ValueError, match="anchor_fallback must be true or false, got 'no'"):
+        OverlapMerger({"anchor_fallback": "no"})
     assert OverlapMerger({"candidates": 4, "l_max": 3.0}).match_options.candidates == 4
 
 
