@@ -156,20 +156,9 @@ def arc_collides(
     -------
     bool
     """
-    spec = costmap.spec
     return bool(
         _arc_kernel(
-            costmap.cost,
-            spec.origin_x,
-            spec.origin_y,
-            spec.resolution,
-            costmap.unknown_traversable,
-            pose.x,
-            pose.y,
-            pose.theta,
-            float(linear),
-            float(angular),
-            float(travel_m),
+            *_kernel_args(costmap, pose), pose.theta, float(linear), float(angular), float(travel_m)
         )
     )
 
@@ -193,17 +182,20 @@ def furthest_visible(costmap: Costmap, pose: Pose2D, points_xy: np.ndarray, last
     -------
     int
     """
+    points = np.ascontiguousarray(points_xy, dtype=np.float64)
+    return int(_furthest_visible_kernel(*_kernel_args(costmap, pose), points, int(last)))
+
+
+def _kernel_args(costmap: Costmap, pose: Pose2D) -> tuple:
+    """The leading arguments of every kernel: the grid, its geometry, whether unknown cells
+    are free, and the robot's position."""
     spec = costmap.spec
-    return int(
-        _furthest_visible_kernel(
-            costmap.cost,
-            spec.origin_x,
-            spec.origin_y,
-            spec.resolution,
-            costmap.unknown_traversable,
-            pose.x,
-            pose.y,
-            np.ascontiguousarray(points_xy, dtype=np.float64),
-            int(last),
-        )
+    return (
+        costmap.cost,
+        spec.origin_x,
+        spec.origin_y,
+        spec.resolution,
+        costmap.unknown_traversable,
+        pose.x,
+        pose.y,
     )
