@@ -148,7 +148,7 @@ def arc_collides(
     pose : Pose2D
         Start of the arc.
     linear, angular : float
-        The command; only its sign of ``linear`` and its radius ``linear / angular`` matter.
+        The command; only the sign of ``linear`` and the radius ``linear / angular`` matter.
     travel_m : float
         Length of the arc checked, m (> 0).
 
