@@ -9,7 +9,7 @@ import numpy as np
 
 from fleetd.core.costmap.static_layer import CostmapError
 from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION
-from fleetd.core.mapping.raytrace import CellWindow, beam_masks, scan_rays
+from fleetd.core.mapping.raytrace import FREE_CODE, CellWindow, beam_codes, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -225,8 +225,8 @@ class ObstacleLayer:
                 np.concatenate((start_xy[:, 1], end_xy[:, 1])),
             )
             window = CellWindow.covering(rows, cols, self.spec)
-            masks = beam_masks(self.spec, start_xy, end_xy, ends_at_return[clears], window=window)
-            self.cost[window.slices][masks.free] = FREE_SPACE
+            codes = beam_codes(self.spec, start_xy, end_xy, ends_at_return[clears], window=window)
+            self.cost[window.slices][codes == FREE_CODE] = FREE_SPACE
         marks = (
             rays.hit
             & (rays.ranges_m < self.obstacle_max_range_m)

@@ -6,15 +6,34 @@ import logging
 import math
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from fleetd.core.grid import GridSpec
-from fleetd.core.mapping.raytrace import CellWindow, beam_masks, scan_rays
+from fleetd.core.mapping.raytrace import FREE_CODE, CellWindow, beam_codes, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
 
 logger = logging.getLogger(__name__)
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply_codes(log_odds, observed, codes, l_free, l_occ, l_min, l_max):  # pragma: no cover
+    """Add ``l_free`` where ``codes`` says free, ``l_occ`` where hit; clamp; mark observed.
+
+    ``log_odds``, ``observed`` and ``codes`` are same-shape windows (views) of the map; the
+    cells without a code are not touched (they hold clamped values already).
+    """
+    height, width = codes.shape
+    for row in range(height):
+        for col in range(width):
+            code = codes[row, col]
+            if code == 0:
+                continue
+            step = l_free if code == FREE_CODE else l_occ
+            log_odds[row, col] = min(max(log_odds[row, col] + step, l_min), l_max)
+            observed[row, col] = True
 
 
 class LogOddsMap:
@@ -123,15 +142,13 @@ class LogOddsMap:
         self.ensure_contains(float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max()))
         rows, cols = self.spec.world_to_cell(xs, ys)
         window = CellWindow.covering(rows, cols, self.spec)
-        masks = beam_masks(self.spec, rays.origin_xy, end_xy, rays.hit, window=window)
-        # One gather through a 3-entry table beats two masked adds over the window.
-        update_code = masks.free.view(np.uint8) + 2 * masks.hit.view(np.uint8)
-        log_odds = self.log_odds[window.slices]
-        increments = np.array([0.0, self.l_free, self.l_occ], dtype=np.float32)
-        log_odds += np.take(increments, update_code)
-        np.clip(log_odds, self.l_min, self.l_max, out=log_odds)
-        observed = self.observed[window.slices]
-        observed |= update_code.astype(bool)
+        codes = beam_codes(self.spec, rays.origin_xy, end_xy, rays.hit, window=window)
+        # float32 like the grid, so that a step and a clamp round as the grid's own values
+        l_free, l_occ, l_min, l_max = np.float32([self.l_free, self.l_occ, self.l_min, self.l_max])
+        _apply_codes(
+            self.log_odds[window.slices], self.observed[window.slices], codes,
+            l_free, l_occ, l_min, l_max,
+        )  # fmt: skip
 
     def ensure_contains(self, x_min: float, x_max: float, y_min: float, y_max: float) -> None:
         """Grow the grid (in ``grow_step_m`` chunks) until it holds the world box (m).

@@ -5,14 +5,15 @@ the start cell, then one new cell per vertical grid line crossed and one per hor
 line crossed, ``1 + |d_col| + |d_row|`` cells in all. The visiting order does not matter for an
 occupancy update, so each crossing is computed in closed form (x-line crossing ``i`` enters
 column ``col0 + (i + 1) * step_x`` at the row the beam has at that line; likewise for y-lines),
-independent of the others, in one compiled (numba) pass over all beams; the clipping, windows
-and masks around it are vectorised numpy. Where a beam passes
-exactly through a cell corner it goes on diagonally and visits the cell beyond the corner twice
-instead of one of the two cells it only touches (a stepping traversal picks one of those).
+independent of the others. Where a beam passes exactly through a cell corner it goes on
+diagonally and visits the cell beyond the corner twice instead of one of the two cells it only
+touches (a stepping traversal picks one of those).
 
-Per scan every cell is counted once (dedupe with a boolean scratch mask, which the bench
-measures against ``np.unique``), and a cell in which some beam ended with a return is never
-also cleared by another beam of the same scan.
+A scan's update is one compiled (numba) pass (:func:`beam_codes`): the beams in the cells of a
+window, clipped to it when one leaves it, the end cells of the returns, then every cell the
+beams cross, into one code per cell. Per scan every cell is counted once (the code array is the
+dedupe; the bench measures a boolean scratch mask against ``np.unique``), and a cell in which
+some beam ended with a return is never also cleared by another beam of the same scan.
 """
 
 from __future__ import annotations
@@ -39,7 +40,12 @@ obstacle cell it touched; for surfaces off the cell boundaries it changes nothin
 """
 
 _CORNER_NUDGE = 1e-9
-"""Cells; see :func:`_visited_flat`."""
+"""Cells; see :func:`_segment_cells`."""
+
+FREE_CODE = 1
+"""In :func:`beam_codes`: a cell some beam passed through and no beam of the scan ended in."""
+HIT_CODE = 2
+"""In :func:`beam_codes`: a cell a returning beam ended in."""
 
 
 class ScanError(ValueError):
@@ -219,41 +225,52 @@ class BeamCells:
     hit_flat: np.ndarray
 
 
-def _clip_to_box(
-    u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, width: int, height: int
-) -> tuple[np.ndarray, ...]:
-    """Liang-Barsky clip of segments (cell coordinates) to ``[0, width) x [0, height)``.
+@numba.njit(cache=True, nogil=True)
+def _segment_cells(u0, v0, u1, v1, width, out, at):  # pragma: no cover - compiled
+    """Write the flat indices of the cells one in-grid segment visits to ``out[at:]``.
 
-    Returns the clipped ``u0, v0, u1, v1``, the mask of segments that keep a piece, and the
-    mask of kept segments whose end point was not cut off.
+    The start cell, then one "half" per axis whose grid lines the segment crosses: crossing
+    ``k`` (1-based) of a half enters cell ``along0 + k * step`` at row/column
+    ``floor(across at that line)``, in closed form. Returns the index after the last one
+    written (``at + 1 + |d_col| + |d_row|``).
     """
-    du, dv = u1 - u0, v1 - v0
-    # A hair inside the far edges so floor() of a clipped point stays a valid index.
-    u_high = width * (1.0 - 1e-12)
-    v_high = height * (1.0 - 1e-12)
-    t0 = np.zeros_like(u0)
-    t1 = np.ones_like(u0)
-    keep = np.ones(u0.shape, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for delta, low_gap, high_gap in ((du, u0, u_high - u0), (dv, v0, v_high - v0)):
-            parallel = delta == 0.0
-            keep &= ~(parallel & ((low_gap < 0.0) | (high_gap < 0.0)))
-            t_low = -low_gap / delta
-            t_high = high_gap / delta
-            t_enter = np.where(parallel, -np.inf, np.minimum(t_low, t_high))
-            t_exit = np.where(parallel, np.inf, np.maximum(t_low, t_high))
-            np.maximum(t0, t_enter, out=t0)
-            np.minimum(t1, t_exit, out=t1)
-    keep &= t0 <= t1
-    end_kept = keep & (t1 >= 1.0)
-    return (
-        np.clip(u0 + t0 * du, 0.0, u_high),
-        np.clip(v0 + t0 * dv, 0.0, v_high),
-        np.clip(u0 + t1 * du, 0.0, u_high),
-        np.clip(v0 + t1 * dv, 0.0, v_high),
-        keep,
-        end_kept,
-    )
+    out[at] = np.int64(math.floor(v0) * width + math.floor(u0))
+    at += 1
+    # half 0 walks the x lines (along u, across v), half 1 the y lines (along v, across u)
+    for half in range(2):
+        along_stride = 1.0 if half == 0 else float(width)
+        across_stride = float(width) if half == 0 else 1.0
+        if half == 0:
+            along0, along1, across0, across1 = u0, u1, v0, v1
+        else:
+            along0, along1, across0, across1 = v0, v1, u0, u1
+        cell0 = math.floor(along0)
+        cell_delta = math.floor(along1) - cell0
+        count = int(abs(cell_delta))
+        if count == 0:
+            continue
+        step = 1.0 if cell_delta > 0.0 else -1.0
+        slope = (across1 - across0) / (along1 - along0)
+        rate = step * slope
+        nudge = _CORNER_NUDGE * (1.0 if rate > 0.0 else (-1.0 if rate < 0.0 else 0.0))
+        ahead = 1.0 if step > 0.0 else 0.0
+        offset = across0 + (cell0 + ahead - step - along0) * slope + nudge
+        low = min(math.floor(across0), math.floor(across1))
+        high = max(math.floor(across0), math.floor(across1))
+        along_step = step * along_stride
+        base = cell0 * along_stride
+        for k in range(1, count + 1):
+            across = math.floor(offset + k * rate)
+            across = min(max(across, low), high)
+            out[at] = np.int64(across * across_stride + k * along_step + base)
+            at += 1
+    return at
+
+
+@numba.njit(cache=True, nogil=True)
+def _segment_cell_count(u0, v0, u1, v1):  # pragma: no cover - compiled
+    """How many cells :func:`_segment_cells` writes for one segment."""
+    return 1 + abs(int(math.floor(u1) - math.floor(u0))) + abs(int(math.floor(v1) - math.floor(v0)))
 
 
 @numba.njit(
@@ -262,45 +279,106 @@ def _clip_to_box(
     nogil=True,
 )
 def _visited_kernel(u0, v0, u1, v1, width):  # pragma: no cover - compiled
-    n = u0.size
-    total = n
-    for i in range(n):
-        total += abs(int(math.floor(u1[i]) - math.floor(u0[i])))
-        total += abs(int(math.floor(v1[i]) - math.floor(v0[i])))
+    total = 0
+    for i in range(u0.size):
+        total += _segment_cell_count(u0[i], v0[i], u1[i], v1[i])
     out = np.empty(total, dtype=np.int64)
-    for i in range(n):
-        out[i] = np.int64(math.floor(v0[i]) * width + math.floor(u0[i]))
-    at = n
-    # half 0 walks the x lines (along u, across v), half 1 the y lines (along v, across u)
-    for half in range(2):
-        along_stride = 1.0 if half == 0 else float(width)
-        across_stride = float(width) if half == 0 else 1.0
-        for i in range(n):
-            if half == 0:
-                along0, along1, across0, across1 = u0[i], u1[i], v0[i], v1[i]
-            else:
-                along0, along1, across0, across1 = v0[i], v1[i], u0[i], u1[i]
-            cell0 = math.floor(along0)
-            cell_delta = math.floor(along1) - cell0
-            count = int(abs(cell_delta))
-            if count == 0:
-                continue
-            step = 1.0 if cell_delta > 0.0 else -1.0
-            slope = (across1 - across0) / (along1 - along0)
-            rate = step * slope
-            nudge = _CORNER_NUDGE * (1.0 if rate > 0.0 else (-1.0 if rate < 0.0 else 0.0))
-            ahead = 1.0 if step > 0.0 else 0.0
-            offset = across0 + (cell0 + ahead - step - along0) * slope + nudge
-            low = min(math.floor(across0), math.floor(across1))
-            high = max(math.floor(across0), math.floor(across1))
-            along_step = step * along_stride
-            base = cell0 * along_stride
-            for k in range(1, count + 1):
-                across = math.floor(offset + k * rate)
-                across = min(max(across, low), high)
-                out[at] = np.int64(across * across_stride + k * along_step + base)
-                at += 1
+    at = 0
+    for i in range(u0.size):
+        at = _segment_cells(u0[i], v0[i], u1[i], v1[i], width, out, at)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _clip_segment(u0, v0, u1, v1, width, height):  # pragma: no cover - compiled
+    """Liang-Barsky clip of one segment (cell coordinates) to ``[0, width) x [0, height)``.
+
+    Returns the clipped ``u0, v0, u1, v1``, whether a piece is kept, and whether the end
+    point was not cut off.
+    """
+    # A hair inside the far edges so floor() of a clipped point stays a valid index.
+    u_high = width * (1.0 - 1e-12)
+    v_high = height * (1.0 - 1e-12)
+    du, dv = u1 - u0, v1 - v0
+    t0, t1 = 0.0, 1.0
+    keep = True
+    for axis in range(2):
+        delta, low_gap, high_gap = (du, u0, u_high - u0) if axis == 0 else (dv, v0, v_high - v0)
+        if delta == 0.0:
+            if low_gap < 0.0 or high_gap < 0.0:
+                keep = False
+            continue
+        t_low = -low_gap / delta
+        t_high = high_gap / delta
+        t0 = max(t0, min(t_low, t_high))
+        t1 = min(t1, max(t_low, t_high))
+    keep = keep and t0 <= t1
+    return (
+        min(max(u0 + t0 * du, 0.0), u_high),
+        min(max(v0 + t0 * dv, 0.0), v_high),
+        min(max(u0 + t1 * du, 0.0), u_high),
+        min(max(v0 + t1 * dv, 0.0), v_high),
+        keep,
+        keep and t1 >= 1.0,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _window_segments(
+    start_xy, end_xy, origin_x, origin_y, resolution, row0, col0, height, width
+):  # pragma: no cover - compiled
+    """Segments in the cell coordinates of a ``height x width`` window at ``(row0, col0)``,
+    clipped to it unless every one lies inside: ``u0, v0, u1, v1, kept, end_kept``."""
+    n = end_xy.shape[0]
+    u0, v0 = np.empty(n), np.empty(n)
+    u1, v1 = np.empty(n), np.empty(n)
+    inside = True
+    for i in range(n):
+        u0[i] = (start_xy[i, 0] - origin_x) / resolution - col0
+        v0[i] = (start_xy[i, 1] - origin_y) / resolution - row0
+        u1[i] = (end_xy[i, 0] - origin_x) / resolution - col0
+        v1[i] = (end_xy[i, 1] - origin_y) / resolution - row0
+        for u in (u0[i], u1[i]):
+            if not (u >= 0.0 and math.floor(u) < width):
+                inside = False
+        for v in (v0[i], v1[i]):
+            if not (v >= 0.0 and math.floor(v) < height):
+                inside = False
+    kept = np.ones(n, dtype=np.bool_)
+    end_kept = np.ones(n, dtype=np.bool_)
+    if not inside:
+        for i in range(n):
+            u0[i], v0[i], u1[i], v1[i], kept[i], end_kept[i] = _clip_segment(
+                u0[i], v0[i], u1[i], v1[i], width, height
+            )
+    return u0, v0, u1, v1, kept, end_kept
+
+
+@numba.njit(cache=True, nogil=True)
+def _codes_kernel(
+    start_xy, end_xy, hit, origin_x, origin_y, resolution, row0, col0, height, width
+):  # pragma: no cover - compiled
+    """:func:`beam_codes` over a ``height x width`` window at ``(row0, col0)``, flat."""
+    u0, v0, u1, v1, kept, end_kept = _window_segments(
+        start_xy, end_xy, origin_x, origin_y, resolution, row0, col0, height, width
+    )
+    codes = np.zeros(height * width, dtype=np.uint8)
+    longest = 0
+    for i in range(end_xy.shape[0]):
+        if not kept[i]:
+            continue
+        longest = max(longest, _segment_cell_count(u0[i], v0[i], u1[i], v1[i]))
+        if end_kept[i] and hit[i]:
+            codes[np.int64(math.floor(v1[i]) * width + math.floor(u1[i]))] = HIT_CODE
+    cells = np.empty(longest, dtype=np.int64)
+    for i in range(end_xy.shape[0]):
+        if not kept[i]:
+            continue
+        count = _segment_cells(u0[i], v0[i], u1[i], v1[i], width, cells, 0)
+        for k in range(count):
+            if codes[cells[k]] == 0:
+                codes[cells[k]] = FREE_CODE
+    return codes
 
 
 def _visited_flat(
@@ -309,18 +387,23 @@ def _visited_flat(
     """Flat indices ``row * width + col`` of every cell each segment visits (with repeats).
 
     Coordinates are in cells (``(x - origin_x) / resolution`` etc.) and must lie inside the
-    grid. Each segment contributes its start cell, then one "half" per axis whose grid lines
-    it crosses: crossing ``k`` (1-based) of a half enters cell ``along0 + k * step`` at
-    row/column ``floor(across at that line)``, computed in closed form (no stepping state),
-    so every crossing is independent of the others.
+    grid. Each segment contributes ``1 + |d_col| + |d_row|`` cells (see :func:`_segment_cells`).
 
     Returns
     -------
     (M,) int64
-        The start cells of all segments, then the x-line crossings, then the y-line ones.
+        The cells of segment 0, then those of segment 1, and so on.
     """
     as_cells = [np.ascontiguousarray(a, dtype=np.float64) for a in (u0, v0, u1, v1)]
     return _visited_kernel(*as_cells, int(width))
+
+
+def _segments_xy(start_xy: np.ndarray, end_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 2)`` C-contiguous float64 starts (broadcast) and ends, as the kernels take them."""
+    end_xy = np.ascontiguousarray(end_xy, dtype=np.float64).reshape(-1, 2)
+    start_xy = np.asarray(start_xy, dtype=np.float64)
+    start_xy = np.ascontiguousarray(np.broadcast_to(start_xy, end_xy.shape))
+    return start_xy, end_xy
 
 
 def _local_segments(
@@ -328,25 +411,19 @@ def _local_segments(
 ) -> tuple[np.ndarray, ...]:
     """Segments in window-local cell coordinates, clipped to the window when needed.
 
-    Returns ``u0, v0, u1, v1`` and the per-input-segment masks ``kept`` and ``end_kept``.
+    Returns ``u0, v0, u1, v1`` of the segments that keep a piece, and the
+    per-input-segment masks ``kept`` and ``end_kept`` (the end point was not cut off).
     """
-    end_xy = np.asarray(end_xy, dtype=np.float64).reshape(-1, 2)
-    start_xy = np.broadcast_to(np.asarray(start_xy, dtype=np.float64), end_xy.shape)
-    res = spec.resolution
-    u0 = (start_xy[:, 0] - spec.origin_x) / res - window.col0
-    v0 = (start_xy[:, 1] - spec.origin_y) / res - window.row0
-    u1 = (end_xy[:, 0] - spec.origin_x) / res - window.col0
-    v1 = (end_xy[:, 1] - spec.origin_y) / res - window.row0
-    inside = (
-        min(u0.min(initial=0.0), u1.min(initial=0.0)) >= 0.0
-        and min(v0.min(initial=0.0), v1.min(initial=0.0)) >= 0.0
-        and max(np.floor(u0).max(initial=0.0), np.floor(u1).max(initial=0.0)) < window.width
-        and max(np.floor(v0).max(initial=0.0), np.floor(v1).max(initial=0.0)) < window.height
+    u0, v0, u1, v1, kept, end_kept = _window_segments(
+        *_segments_xy(start_xy, end_xy),
+        float(spec.origin_x),
+        float(spec.origin_y),
+        float(spec.resolution),
+        window.row0,
+        window.col0,
+        window.height,
+        window.width,
     )
-    if inside:
-        everything = np.ones(u0.shape, dtype=bool)
-        return u0, v0, u1, v1, everything, everything
-    u0, v0, u1, v1, kept, end_kept = _clip_to_box(u0, v0, u1, v1, window.width, window.height)
     return u0[kept], v0[kept], u1[kept], v1[kept], kept, end_kept
 
 
@@ -380,15 +457,18 @@ def _end_flat(u1: np.ndarray, v1: np.ndarray, width: int) -> np.ndarray:
     return (np.floor(v1) * width + np.floor(u1)).astype(np.int64)
 
 
-def beam_masks(
+def beam_codes(
     spec: GridSpec,
     start_xy: np.ndarray,
     end_xy: np.ndarray,
     hit: np.ndarray,
     *,
     window: CellWindow | None = None,
-) -> BeamMasks:
-    """Free and hit cells of one scan as boolean masks over a window of the grid.
+) -> np.ndarray:
+    """Free and hit cells of one scan as one code per cell of a window of the grid.
+
+    One compiled pass: beams are expressed in the window's cells, clipped to it when some
+    leaves it, the end cells of returns are marked, then the cells every beam visits.
 
     Parameters
     ----------
@@ -406,22 +486,50 @@ def beam_masks(
 
     Returns
     -------
-    BeamMasks
-        ``free`` and ``hit`` masks of shape ``window.shape``, disjoint.
+    (h, w) uint8
+        ``window.shape`` codes: :data:`HIT_CODE` where a returning beam ended,
+        :data:`FREE_CODE` where a beam passed (or a beam without a return ended) and none
+        ended with a return, 0 elsewhere.
     """
     if window is None:
         window = CellWindow(0, 0, spec.height, spec.width)
-    size = window.height * window.width
-    free = np.zeros(size, dtype=bool)
-    hit_mask = np.zeros(size, dtype=bool)
-    if size == 0 or len(end_xy) == 0:
-        return BeamMasks(free.reshape(window.shape), hit_mask.reshape(window.shape))
-    u0, v0, u1, v1, kept, end_kept = _local_segments(spec, window, start_xy, end_xy)
-    free[_visited_flat(u0, v0, u1, v1, window.width)] = True
-    hit_kept = (np.asarray(hit, dtype=bool) & end_kept)[kept]
-    hit_mask[_end_flat(u1[hit_kept], v1[hit_kept], window.width)] = True
-    free &= ~hit_mask
-    return BeamMasks(free.reshape(window.shape), hit_mask.reshape(window.shape))
+    if window.height * window.width == 0 or len(end_xy) == 0:
+        return np.zeros(window.shape, dtype=np.uint8)
+    start, end = _segments_xy(start_xy, end_xy)
+    codes = _codes_kernel(
+        start,
+        end,
+        np.ascontiguousarray(hit, dtype=np.bool_),
+        float(spec.origin_x),
+        float(spec.origin_y),
+        float(spec.resolution),
+        window.row0,
+        window.col0,
+        window.height,
+        window.width,
+    )
+    return codes.reshape(window.shape)
+
+
+def beam_masks(
+    spec: GridSpec,
+    start_xy: np.ndarray,
+    end_xy: np.ndarray,
+    hit: np.ndarray,
+    *,
+    window: CellWindow | None = None,
+) -> BeamMasks:
+    """Free and hit cells of one scan as boolean masks over a window of the grid.
+
+    Parameters are as for :func:`beam_codes`.
+
+    Returns
+    -------
+    BeamMasks
+        ``free`` and ``hit`` masks of shape ``window.shape``, disjoint.
+    """
+    codes = beam_codes(spec, start_xy, end_xy, hit, window=window)
+    return BeamMasks(codes == FREE_CODE, codes == HIT_CODE)
 
 
 def beam_cells(
@@ -435,7 +543,7 @@ def beam_cells(
     """Free and hit cells of one scan as unique flat indices into ``spec``'s grid.
 
     Parameters are as for :func:`beam_masks`; cells outside ``spec`` are dropped.
-    ``dedupe`` selects ``"mask"`` (boolean scratch grid) or ``"unique"`` (``np.unique``);
+    ``dedupe`` selects ``"mask"`` (a code per grid cell) or ``"unique"`` (``np.unique``);
     both give identical results, the bench compares their speed.
 
     Returns

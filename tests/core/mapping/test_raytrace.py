@@ -10,10 +10,13 @@ import pytest
 from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
 from fleetd.core.mapping.raytrace import (
+    FREE_CODE,
+    HIT_CODE,
     RETURN_NUDGE_M,
     CellWindow,
     ScanError,
     beam_cells,
+    beam_codes,
     beam_masks,
     scan_rays,
     traverse,
@@ -132,6 +135,25 @@ def test_beam_masks_window_drops_hits_outside_and_matches_full_grid() -> None:
     part = beam_masks(SPEC, origin, ends, hit, window=window)
     np.testing.assert_array_equal(part.free, full.free[window.slices])
     np.testing.assert_array_equal(part.hit, full.hit[window.slices])
+
+
+@pytest.mark.parametrize("origin", [(0.1, -0.2), (-1.9, 1.4)])
+def test_beam_codes_in_a_window_are_the_full_grid_codes_there(origin: tuple[float, float]) -> None:
+    # Beams leave the window on every side (and start outside it for the corner origin): the
+    # clipped traversal marks the very cells the whole one marks inside the window.
+    rng = np.random.default_rng(7)
+    angles = rng.uniform(-math.pi, math.pi, 300)
+    lengths = rng.uniform(0.1, 3.0, 300)
+    ends = np.asarray(origin) + lengths[:, None] * np.stack((np.cos(angles), np.sin(angles)), 1)
+    hit = rng.random(300) < 0.7
+    full = beam_codes(SPEC, np.asarray(origin), ends, hit)
+    window = CellWindow(row0=20, col0=30, height=17, width=23)
+    part = beam_codes(SPEC, np.asarray(origin), ends, hit, window=window)
+    np.testing.assert_array_equal(part, full[window.slices])
+    assert set(np.unique(full).tolist()) == {0, FREE_CODE, HIT_CODE}
+    masks = beam_masks(SPEC, np.asarray(origin), ends, hit)
+    np.testing.assert_array_equal(masks.free, full == FREE_CODE)
+    np.testing.assert_array_equal(masks.hit, full == HIT_CODE)
 
 
 def test_per_beam_starts_skip_the_cells_before_them() -> None:
