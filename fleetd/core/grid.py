@@ -7,6 +7,7 @@ top row first, so readers and writers flip vertically at the file boundary only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,8 +51,15 @@ class GridSpec:
     def world_to_cell(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple:
         """Return ``(row, col)`` integer indices of the cells containing world points.
 
-        Indices are not clipped; use :meth:`contains` to test them.
+        Indices are not clipped; use :meth:`contains` to test them. Scalars give ``np.int64``
+        scalars, arrays ``int64`` arrays.
         """
+        if _finite_scalars(x, y):
+            # the array path's arithmetic, without numpy's per-call cost (it dominated the
+            # many single-point lookups of a control cycle)
+            col = math.floor((x - self.origin_x) / self.resolution)
+            row = math.floor((y - self.origin_y) / self.resolution)
+            return np.int64(row), np.int64(col)
         col = np.floor((np.asarray(x) - self.origin_x) / self.resolution).astype(np.int64)
         row = np.floor((np.asarray(y) - self.origin_y) / self.resolution).astype(np.int64)
         return row, col
@@ -64,6 +72,8 @@ class GridSpec:
 
     def contains(self, row: np.ndarray | int, col: np.ndarray | int) -> np.ndarray | bool:
         """True where ``(row, col)`` lies inside the grid."""
+        if type(row) in _INTEGER_TYPES and type(col) in _INTEGER_TYPES:
+            return np.bool_(0 <= row < self.height and 0 <= col < self.width)
         row, col = np.asarray(row), np.asarray(col)
         return (row >= 0) & (row < self.height) & (col >= 0) & (col < self.width)
 
@@ -71,3 +81,17 @@ class GridSpec:
         """True when the world point (m) lies inside the grid."""
         row, col = self.world_to_cell(x, y)
         return bool(self.contains(row, col))
+
+
+_INTEGER_TYPES = frozenset({int, np.int64, np.int32})
+_SCALAR_TYPES = _INTEGER_TYPES | {float, np.float64, np.float32}
+
+
+def _finite_scalars(x: object, y: object) -> bool:
+    """Whether ``x`` and ``y`` are both finite scalars of the common numeric types."""
+    return (
+        type(x) in _SCALAR_TYPES
+        and type(y) in _SCALAR_TYPES
+        and math.isfinite(x)  # type: ignore[arg-type]
+        and math.isfinite(y)  # type: ignore[arg-type]
+    )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from fleetd.core.costmap.static_layer import StaticLayer
@@ -321,13 +322,39 @@ def novel_returns(
     range_max : float
         Sensor range, m: beams at or beyond it returned nothing.
     """
-    hit = np.isfinite(ranges) & (ranges < range_max)
-    heading = angles + pose.theta
-    x = pose.x + np.where(hit, ranges, 0.0) * np.cos(heading)
-    y = pose.y + np.where(hit, ranges, 0.0) * np.sin(heading)
-    rows, cols = static.spec.world_to_cell(x, y)
-    inside = static.spec.contains(rows, cols)
-    known = np.zeros(len(ranges), dtype=bool)
-    costs = static.cost[rows[inside], cols[inside]]
-    known[inside] = (costs >= INSCRIBED_INFLATED_OBSTACLE) & (costs != NO_INFORMATION)
-    return hit & ~known
+    heading = np.asarray(angles, dtype=np.float64) + pose.theta
+    spec = static.spec
+    return _novel_kernel(
+        np.ascontiguousarray(ranges, dtype=np.float64),
+        np.cos(heading),
+        np.sin(heading),
+        float(pose.x),
+        float(pose.y),
+        float(range_max),
+        static.cost,
+        float(spec.origin_x),
+        float(spec.origin_y),
+        float(spec.resolution),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _novel_kernel(
+    ranges, cos_heading, sin_heading, x0, y0, range_max, cost, origin_x, origin_y, resolution
+):  # pragma: no cover - compiled
+    """:func:`novel_returns` per beam: a return off the grid or on a cell below inscribed
+    cost (or unknown) is novel."""
+    height, width = cost.shape
+    novel = np.zeros(ranges.size, dtype=np.bool_)
+    for i in range(ranges.size):
+        distance = ranges[i]
+        if not (math.isfinite(distance) and distance < range_max):
+            continue
+        col = math.floor((x0 + distance * cos_heading[i] - origin_x) / resolution)
+        row = math.floor((y0 + distance * sin_heading[i] - origin_y) / resolution)
+        if 0 <= row < height and 0 <= col < width:
+            value = cost[row, col]
+            if value >= INSCRIBED_INFLATED_OBSTACLE and value != NO_INFORMATION:
+                continue
+        novel[i] = True
+    return novel

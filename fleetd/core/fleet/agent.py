@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from fleetd.core.costmap.fleet_costmap import novel_returns
@@ -64,16 +66,36 @@ def mask_robot_returns(
     ranges = scan.ranges.copy()
     if not others_xy:
         return ranges
-    hit = np.isfinite(ranges)
-    angles = scan.angles[hit] + pose.theta
-    x = pose.x + ranges[hit] * np.cos(angles)
-    y = pose.y + ranges[hit] * np.sin(angles)
-    centres = np.asarray(others_xy, dtype=np.float64)
-    gap = np.hypot(x[:, None] - centres[None, :, 0], y[:, None] - centres[None, :, 1])
-    on_robot = (gap <= radius_m).any(axis=1)
-    hit_index = np.flatnonzero(hit)
-    ranges[hit_index[on_robot]] = _IGNORED_RANGE
+    heading = scan.angles + pose.theta
+    on_robot = _on_robot_kernel(
+        ranges,
+        np.cos(heading),
+        np.sin(heading),
+        float(pose.x),
+        float(pose.y),
+        np.asarray(others_xy, dtype=np.float64).reshape(-1, 2),
+        float(radius_m),
+    )
+    ranges[on_robot] = _IGNORED_RANGE
     return ranges
+
+
+@numba.njit(cache=True, nogil=True)
+def _on_robot_kernel(
+    ranges, cos_heading, sin_heading, x0, y0, centres, radius
+):  # pragma: no cover - compiled
+    """Per beam: whether its return lies within ``radius`` of one of the ``centres``."""
+    on_robot = np.zeros(ranges.size, dtype=np.bool_)
+    for i in range(ranges.size):
+        if not math.isfinite(ranges[i]):
+            continue
+        x = x0 + ranges[i] * cos_heading[i]
+        y = y0 + ranges[i] * sin_heading[i]
+        for k in range(centres.shape[0]):
+            if math.hypot(x - centres[k, 0], y - centres[k, 1]) <= radius:
+                on_robot[i] = True
+                break
+    return on_robot
 
 
 @dataclass(slots=True)
