@@ -274,24 +274,38 @@ class RobotCostmap:
         if not others_xy:
             return
         radius = self.robot_radius_m + self.robot_margin_m
-        reach = int(np.ceil(radius / spec.resolution)) + 1
-        for other_x, other_y in others_xy:
-            other_row, other_col = spec.world_to_cell(other_x, other_y)
-            local_rows = slice(
-                max(rows.start, int(other_row) - reach), min(rows.stop, int(other_row) + reach + 1)
-            )
-            local_cols = slice(
-                max(cols.start, int(other_col) - reach), min(cols.stop, int(other_col) + reach + 1)
-            )
-            if local_rows.stop <= local_rows.start or local_cols.stop <= local_cols.start:
-                continue
-            cell_rows, cell_cols = np.ogrid[local_rows, local_cols]
-            x, y = spec.cell_to_world(cell_rows, cell_cols)
-            body = np.hypot(x - other_x, y - other_y) <= radius
-            seeds[
-                local_rows.start - rows.start : local_rows.stop - rows.start,
-                local_cols.start - cols.start : local_cols.stop - cols.start,
-            ] |= body
+        _mark_discs_kernel(
+            seeds,
+            rows.start,
+            cols.start,
+            float(spec.origin_x),
+            float(spec.origin_y),
+            float(spec.resolution),
+            np.asarray(others_xy, dtype=np.float64).reshape(-1, 2),
+            float(radius),
+            int(np.ceil(radius / spec.resolution)) + 1,
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def _mark_discs_kernel(
+    seeds, row0, col0, origin_x, origin_y, resolution, centres, radius, reach
+):  # pragma: no cover - compiled
+    """Set the cells of ``seeds`` (a window at ``(row0, col0)``) whose centre lies within
+    ``radius`` of one of ``centres``; ``reach`` bounds the cells looked at round each."""
+    height, width = seeds.shape
+    for k in range(centres.shape[0]):
+        centre_x, centre_y = centres[k, 0], centres[k, 1]
+        centre_row = math.floor((centre_y - origin_y) / resolution)
+        centre_col = math.floor((centre_x - origin_x) / resolution)
+        for row in range(max(row0, centre_row - reach), min(row0 + height, centre_row + reach + 1)):
+            y = origin_y + (row + 0.5) * resolution
+            for col in range(
+                max(col0, centre_col - reach), min(col0 + width, centre_col + reach + 1)
+            ):
+                x = origin_x + (col + 0.5) * resolution
+                if math.hypot(x - centre_x, y - centre_y) <= radius:
+                    seeds[row - row0, col - col0] = True
 
 
 def _window(spec: GridSpec, centre_xy: tuple[float, float], half_m: float) -> tuple[slice, slice]:

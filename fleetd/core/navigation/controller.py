@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleetd.core.costmap.values import (
-    INSCRIBED_INFLATED_OBSTACLE,
     MAX_NON_OBSTACLE,
     NO_INFORMATION,
 )
 from fleetd.core.geometry import Pose2D, wrap_angle
 from fleetd.core.navigation.cost_probe import arc_collides, furthest_visible
 from fleetd.core.navigation.path import cumulative_length, resample_polyline
+from fleetd.core.navigation.path_probe import first_beyond, nearest_point, path_blocked
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
@@ -125,8 +125,10 @@ class RegulatedPurePursuit:
 
     def set_path(self, path_xy: np.ndarray) -> None:
         """Start following a new (N, 2) world path (m)."""
-        self._path = resample_polyline(np.asarray(path_xy, dtype=np.float64), _PATH_SPACING_M)
-        self._arc = cumulative_length(self._path)
+        self._path = np.ascontiguousarray(
+            resample_polyline(np.asarray(path_xy, dtype=np.float64), _PATH_SPACING_M)
+        )
+        self._arc = np.ascontiguousarray(cumulative_length(self._path), dtype=np.float64)
         self._index = 0
 
     def clear(self) -> None:
@@ -157,12 +159,10 @@ class RegulatedPurePursuit:
         if self._blocked_ahead(costmap):
             return self._stop(FollowStatus.BLOCKED, remaining)
 
-        lookahead = float(
-            np.clip(
-                abs(self._last_linear) * settings.lookahead_time_s,
-                settings.min_lookahead_m,
-                settings.max_lookahead_m,
-            )
+        lookahead = _clamp(
+            abs(self._last_linear) * settings.lookahead_time_s,
+            settings.min_lookahead_m,
+            settings.max_lookahead_m,
         )
         carrot = self._visible_carrot(pose, lookahead, costmap)
         dx, dy = carrot[0] - pose.x, carrot[1] - pose.y
@@ -190,9 +190,7 @@ class RegulatedPurePursuit:
                 ),
             )
         max_change = settings.linear_accel_mps2 * dt
-        linear = float(
-            np.clip(linear, self._last_linear - max_change, self._last_linear + max_change)
-        )
+        linear = _clamp(linear, self._last_linear - max_change, self._last_linear + max_change)
         angular = linear * curvature
         if abs(angular) > settings.max_angular_radps:
             scale = settings.max_angular_radps / abs(angular)
@@ -213,7 +211,7 @@ class RegulatedPurePursuit:
         """Rotate towards a bearing (rad, robot frame) without moving forward."""
         self._last_linear = 0.0
         limit = self.settings.max_angular_radps
-        angular = float(np.clip(self.settings.rotate_gain * bearing, -limit, limit))
+        angular = _clamp(self.settings.rotate_gain * bearing, -limit, limit)
         return ControlOutput(0.0, angular, FollowStatus.FOLLOWING, remaining)
 
     def _stop(self, status: FollowStatus, remaining: float) -> ControlOutput:
@@ -221,9 +219,7 @@ class RegulatedPurePursuit:
         return ControlOutput(0.0, 0.0, status, remaining)
 
     def _advance_index(self, pose: Pose2D) -> None:
-        window = self._path[self._index : self._index + _CLOSEST_SEARCH_WINDOW]
-        distances = np.hypot(window[:, 0] - pose.x, window[:, 1] - pose.y)
-        self._index += int(np.argmin(distances))
+        self._index = nearest_point(self._path, self._index, _CLOSEST_SEARCH_WINDOW, pose.x, pose.y)
 
     def _visible_carrot(self, pose: Pose2D, lookahead: float, costmap: Costmap) -> np.ndarray:
         """The point the robot steers at: the first path point ``lookahead`` away or more, or
@@ -234,19 +230,9 @@ class RegulatedPurePursuit:
         lies behind the wall and every arc towards it runs into the wall. A nearer carrot that
         the robot can see keeps it on the path up to the bend, where it turns in place."""
         ahead = self._path[self._index :]
-        distances = np.hypot(ahead[:, 0] - pose.x, ahead[:, 1] - pose.y)
-        beyond = np.nonzero(distances >= lookahead)[0]
-        last = int(beyond[0]) if len(beyond) else len(ahead) - 1
+        last = first_beyond(self._path, self._index, pose.x, pose.y, lookahead) - self._index
         visible = furthest_visible(costmap, pose, ahead, last)
         return ahead[visible if visible >= 0 else last]
-
-    def _path_cells_ahead(self, costmap: Costmap, start_m: float, stop_m: float) -> np.ndarray:
-        origin = self._arc[self._index]
-        window = (self._arc >= origin + start_m) & (self._arc <= origin + stop_m)
-        points = self._path[window]
-        rows, cols = costmap.spec.world_to_cell(points[:, 0], points[:, 1])
-        inside = costmap.spec.contains(rows, cols)
-        return costmap.cost[rows[inside], cols[inside]]
 
     def _arc_collides(
         self, pose: Pose2D, linear: float, angular: float, costmap: Costmap, horizon_m: float
@@ -265,13 +251,10 @@ class RegulatedPurePursuit:
         return arc_collides(costmap, pose, linear, angular, travel)
 
     def _blocked_ahead(self, costmap: Costmap) -> bool:
-        costs = self._path_cells_ahead(
-            costmap, _BLOCK_CHECK_START_M, self.settings.collision_check_distance_m
-        )
-        blocking = costs >= INSCRIBED_INFLATED_OBSTACLE
-        if costmap.unknown_traversable:
-            blocking &= costs != NO_INFORMATION
-        return bool(blocking.any())
+        origin = self._arc[self._index]
+        low = origin + _BLOCK_CHECK_START_M
+        high = origin + self.settings.collision_check_distance_m
+        return path_blocked(costmap, self._path, self._arc, low, high)
 
     def _cost_scale(self, pose: Pose2D, costmap: Costmap) -> float:
         row, col = costmap.spec.world_to_cell(pose.x, pose.y)
@@ -283,6 +266,11 @@ class RegulatedPurePursuit:
             return 1.0
         fraction = min(1.0, (cost - slow) / max(1, MAX_NON_OBSTACLE - slow))
         return 1.0 - 0.6 * fraction
+
+
+def _clamp(value: float, low: float, high: float) -> float:
+    """``value`` limited to ``[low, high]`` (``np.clip``'s rule: ``high`` wins if they cross)."""
+    return float(min(max(value, low), high))
 
 
 def heading_error(pose: Pose2D, target_theta: float) -> float:

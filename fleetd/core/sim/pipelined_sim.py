@@ -19,7 +19,7 @@ import multiprocessing
 import pickle
 import signal
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -72,7 +72,8 @@ def _serve(
     # Ctrl-C reaches the whole process group: the parent decides when the child stops
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        sim = PyBulletSim(world, settings)
+        # one thread for the rays: the fleet works on the other core meanwhile
+        sim = PyBulletSim(world, replace(settings, ray_threads=1))
     except Exception:  # reported to the parent, which raises it
         connection.send(("error", traceback.format_exc()))
         return

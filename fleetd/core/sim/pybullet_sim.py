@@ -68,6 +68,10 @@ class SimSettings:
         ray casting is spread over the physics steps too.
     seed : int
         Seed of every random choice the simulation makes (sensor and odometry noise).
+    ray_threads : int
+        Threads Bullet casts a LiDAR batch on (0: one per core). The readings do not depend
+        on it; a simulation in a process of its own takes 1, leaving the other core to the
+        fleet.
     """
 
     physics_hz: float = 60.0
@@ -76,6 +80,7 @@ class SimSettings:
     odometry_noise: OdometryNoise = field(default_factory=OdometryNoise)
     lidar_phases: int = 1
     seed: int = 0
+    ray_threads: int = 0
 
 
 @dataclass(slots=True)
@@ -421,7 +426,9 @@ class PyBulletSim:
         poses = [self.true_pose(name) for name in names]
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)
-        results = pybullet.rayTestBatch(starts, ends, numThreads=0, physicsClientId=self._client)
+        results = pybullet.rayTestBatch(
+            starts, ends, numThreads=self.settings.ray_threads, physicsClientId=self._client
+        )
         # itemgetter keeps the per-ray loop in C (generator expressions took a fifth of a sweep)
         hit = np.fromiter(map(_BODY_ID, results), dtype=np.int64, count=len(results)) >= 0
         fraction = np.fromiter(map(_HIT_FRACTION, results), dtype=np.float64, count=len(results))

@@ -130,3 +130,15 @@ def test_rejects_non_finite_commands_and_duplicate_names(room_sim):
         room_sim.command_velocity("bot0", math.nan, 0.0)
     with pytest.raises(ValueError, match="bot0"):
         room_sim.add_robot("bot0", Pose2D(1.0, 0.0, 0.0))
+
+
+def test_the_lidar_reads_the_same_on_one_ray_thread_as_on_all():
+    def sweep(threads: int) -> np.ndarray:
+        settings = SimSettings(seed=3, ray_threads=threads)
+        with PyBulletSim(box_room(), settings) as sim:
+            sim.add_robot("bot0", Pose2D(0.4, -0.3, 0.2))
+            sim.add_robot("bot1", Pose2D(1.2, 0.1, 0.0))
+            sim.step(0.5)
+            return np.concatenate([sim.latest_scan(name).ranges for name in ("bot0", "bot1")])
+
+    np.testing.assert_array_equal(sweep(1), sweep(0))
