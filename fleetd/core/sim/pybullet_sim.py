@@ -17,6 +17,7 @@ import numpy as np
 import pybullet
 
 from fleetd.core.geometry import Pose2D
+from fleetd.core.sim.body_rays import BodyCylinder, scan_plane_sections, segment_body_fractions
 from fleetd.core.sim.diffdrive import (
     DiffDriveGeometry,
     integrate_body_increment,
@@ -42,10 +43,21 @@ _WHEEL_TORQUE_NM = 1.5
 _RELEASE_M = 0.01
 _ROBOT_RADIUS_M = 0.105
 """The URDF body's radius plus a little, m (for the obstacles' stop rule)."""
+_URDF = resources.files("fleetd.core.sim").joinpath("diffbot.urdf")
 _BODY_ID = itemgetter(0)
 """A rayTestBatch result's hit body id (-1: no hit)."""
 _HIT_FRACTION = itemgetter(2)
 """A rayTestBatch result's hit fraction along the ray."""
+_RAY_TEST_GROUP = 1
+"""Bullet's collision filter group of a ray test (DefaultFilter)."""
+_ROBOT_FILTER_GROUP = 32
+_ROBOT_FILTER_MASK = -1 ^ _RAY_TEST_GROUP
+"""A robot's links touch every body (walls, floor, obstacles, robots) but no ray test: the
+LiDAR meets the robots in :mod:`fleetd.core.sim.body_rays`. A dynamic body added later that
+robots must touch takes a group other than DefaultFilter."""
+_FLOOR_FILTER_GROUP = 2
+_FLOOR_FILTER_MASK = -1 ^ _FLOOR_FILTER_GROUP ^ _RAY_TEST_GROUP
+"""The floor is static (StaticFilter), touches every moving body and no ray test."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,12 +149,18 @@ class PyBulletSim:
         self._obstacles: list[_Obstacle] = []
         self._touching: set[tuple[int, int]] = set()
         self._collisions = 0
+        with resources.as_file(_URDF) as urdf_path:
+            self._body = BodyCylinder.from_urdf(urdf_path)
         pybullet.setGravity(0.0, 0.0, -9.81, physicsClientId=self._client)
         pybullet.setPhysicsEngineParameter(
             fixedTimeStep=self._dt, numSolverIterations=10, physicsClientId=self._client
         )
         plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=self._client)
         self._floor = pybullet.createMultiBody(0, plane, physicsClientId=self._client)
+        # the level beams never reach the floor: testing them against it costs a sixth of a sweep
+        pybullet.setCollisionFilterGroupMask(
+            self._floor, -1, _FLOOR_FILTER_GROUP, _FLOOR_FILTER_MASK, physicsClientId=self._client
+        )
         self.wall_body_count = self._build_walls(world)
 
     # -- construction -------------------------------------------------------------------------
@@ -172,8 +190,7 @@ class PyBulletSim:
         """Spawn a robot at a world pose; ``name`` is its namespace (``bot0``, ...)."""
         if name in self._robots:
             raise ValueError(f"a robot named {name!r} already exists")
-        urdf = resources.files("fleetd.core.sim").joinpath("diffbot.urdf")
-        with resources.as_file(urdf) as urdf_path:
+        with resources.as_file(_URDF) as urdf_path:
             body = pybullet.loadURDF(
                 str(urdf_path),
                 [pose.x, pose.y, _AXLE_HEIGHT_M + 0.001],
@@ -191,6 +208,10 @@ class PyBulletSim:
         )
         for joint in _WHEEL_JOINTS:
             pybullet.changeDynamics(body, joint, lateralFriction=1.2, physicsClientId=self._client)
+        for link in range(-1, pybullet.getNumJoints(body, physicsClientId=self._client)):
+            pybullet.setCollisionFilterGroupMask(
+                body, link, _ROBOT_FILTER_GROUP, _ROBOT_FILTER_MASK, physicsClientId=self._client
+            )
         group = len(self._robots) % self._lidar_phases
         self._robots[name] = _Robot(
             body=body, start=pose, lidar_phase=group * self._lidar_phase_steps
@@ -420,21 +441,49 @@ class PyBulletSim:
             )
 
     def _sweep_lidar(self, phase: int) -> None:
-        names = [name for name, robot in self._robots.items() if robot.lidar_phase == phase]
-        if not names:
+        robots = list(self._robots.values())
+        sensing = [index for index, robot in enumerate(robots) if robot.lidar_phase == phase]
+        if not sensing:
             return
-        poses = [self.true_pose(name) for name in names]
+        states = [
+            pybullet.getBasePositionAndOrientation(robot.body, physicsClientId=self._client)
+            for robot in robots
+        ]
+        poses = [
+            Pose2D(
+                states[index][0][0],
+                states[index][0][1],
+                pybullet.getEulerFromQuaternion(states[index][1])[2],
+            )
+            for index in sensing
+        ]
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)
+        # the walls and obstacles: the robots are hidden from ray tests (their filter mask)
         results = pybullet.rayTestBatch(
             starts, ends, numThreads=self.settings.ray_threads, physicsClientId=self._client
         )
         # itemgetter keeps the per-ray loop in C (generator expressions took a fifth of a sweep)
         hit = np.fromiter(map(_BODY_ID, results), dtype=np.int64, count=len(results)) >= 0
         fraction = np.fromiter(map(_HIT_FRACTION, results), dtype=np.float64, count=len(results))
-        ranges = ranges_from_fractions(lidar, fraction, hit, self._rng).reshape(len(names), -1)
+        fraction[~hit] = np.inf
+        # the robots' bodies, each beam skipping its own robot
+        centres, crossed = scan_plane_sections(
+            np.array([state[0] for state in states]),
+            np.array([state[1] for state in states]),
+            self._body,
+            lidar.mount_height_m,
+        )
+        kept = np.flatnonzero(crossed)
+        kept_index = np.full(len(robots), -1)
+        kept_index[kept] = np.arange(len(kept))
+        owners = np.repeat(kept_index[sensing], lidar.beams)
+        bodies = segment_body_fractions(starts, ends, owners, centres[kept], self._body.radius_m)
+        fraction = np.minimum(fraction, bodies)
+        ranges = ranges_from_fractions(lidar, fraction, np.isfinite(fraction), self._rng)
+        ranges = ranges.reshape(len(sensing), -1)
         angles = lidar.angles()
-        for index, name in enumerate(names):
-            self._robots[name].scan = LaserScan(
-                self.time_s, angles, ranges[index], lidar.range_min_m, lidar.range_max_m
+        for row, index in enumerate(sensing):
+            robots[index].scan = LaserScan(
+                self.time_s, angles, ranges[row], lidar.range_min_m, lidar.range_max_m
             )

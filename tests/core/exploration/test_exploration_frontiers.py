@@ -81,6 +81,19 @@ def test_a_doorway_in_a_holed_wall_is_still_a_frontier():
     assert col > 25 and 12 <= row < 20
 
 
+def test_a_doorway_first_seen_at_a_slant_is_a_frontier_of_the_default_minimum():
+    """Seen at a slant, a start room's 0.4 m doorway lights only a sliver beyond it: its frontier
+    is shorter than explore_lite's 0.75 m (15 cells) minimum, which would end the exploration
+    before it began; the default minimum (8 cells) keeps it."""
+    occupancy = _room_with_open_side()
+    occupancy[4:26, 25] = 100
+    occupancy[12:20, 25:27] = 0  # the doorway and the two columns beyond it the scans lit
+    passable = occupancy == 0
+    (doorway,) = detect_frontiers(occupancy, SPEC, passable)
+    assert 8 <= doorway.size_cells < 15
+    assert detect_frontiers(occupancy, SPEC, passable, min_cells=15) == []
+
+
 def test_small_clusters_are_dropped_and_clusters_sorted_by_size():
     occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
     occupancy[5:25, 2:12] = 0  # big free block: long frontier

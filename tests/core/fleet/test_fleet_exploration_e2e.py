@@ -102,13 +102,14 @@ def test_three_robots_share_the_work_without_colliding(plugins):
         setup.close()
 
 
-@pytest.mark.parametrize("min_frontier_cells", [8, 15])
-def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_cells):
+def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins):
     """Seed 3 of the 25 m office starts two robots in a room whose doorway they first see at a
     slant: a frontier of fewer than 15 cells. With a 15-cell minimum the mission wrongly ended
     at 28 s with 5.6 % coverage; the default (8) must keep exploring. (The scenario is the one
     of length-only gains, as when it was found: with the area gain the robots' first moves
-    differ and they see the doorway straighter.)"""
+    differ and they see the doorway straighter. Since the LiDAR meets the robots' bodies in
+    closed form their trajectories differ slightly and the 15-cell run no longer ends early:
+    the size rule itself is tested on a hand-made doorway in test_exploration_frontiers.)"""
     config = FleetConfig().with_overrides(
         {
             "world.size_m": 25.0,
@@ -120,7 +121,6 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
             "robots.count": 2,
             "robots.start_mode": "close",
             "run.max_sim_time_s": 60.0,
-            "plugins.frontier.min_frontier_cells": min_frontier_cells,
             "plugins.frontier.area_gain_weight": 0.0,
             # and the robots' first choices of then: a plain-sum assignment without claims
             "plugins.frontier.assignment_exponent": 1.0,
@@ -134,10 +134,7 @@ def test_a_slanted_start_room_doorway_is_still_a_frontier(plugins, min_frontier_
         coverage = setup.mission.coverage.latest
     finally:
         setup.close()
-    if min_frontier_cells == 8:
-        assert not ended_early and coverage > 0.07  # still rising at 60 s
-    else:  # the failure the default avoids: shows the scenario still exercises it
-        assert ended_early and coverage < 0.1
+    assert not ended_early and coverage > 0.07  # still rising at 60 s
 
 
 def test_a_robot_not_merged_yet_decides_on_its_map_after_the_map_grew(plugins):
