@@ -406,6 +406,21 @@ def _segments_xy(start_xy: np.ndarray, end_xy: np.ndarray) -> tuple[np.ndarray, 
     return start_xy, end_xy
 
 
+def _window_arguments(
+    spec: GridSpec, window: CellWindow
+) -> tuple[float, float, float, int, int, int, int]:
+    """The grid geometry and window every segment kernel takes after the segments."""
+    return (
+        float(spec.origin_x),
+        float(spec.origin_y),
+        float(spec.resolution),
+        window.row0,
+        window.col0,
+        window.height,
+        window.width,
+    )
+
+
 def _local_segments(
     spec: GridSpec, window: CellWindow, start_xy: np.ndarray, end_xy: np.ndarray
 ) -> tuple[np.ndarray, ...]:
@@ -415,14 +430,7 @@ def _local_segments(
     per-input-segment masks ``kept`` and ``end_kept`` (the end point was not cut off).
     """
     u0, v0, u1, v1, kept, end_kept = _window_segments(
-        *_segments_xy(start_xy, end_xy),
-        float(spec.origin_x),
-        float(spec.origin_y),
-        float(spec.resolution),
-        window.row0,
-        window.col0,
-        window.height,
-        window.width,
+        *_segments_xy(start_xy, end_xy), *_window_arguments(spec, window)
     )
     return u0[kept], v0[kept], u1[kept], v1[kept], kept, end_kept
 
@@ -497,16 +505,7 @@ def beam_codes(
         return np.zeros(window.shape, dtype=np.uint8)
     start, end = _segments_xy(start_xy, end_xy)
     codes = _codes_kernel(
-        start,
-        end,
-        np.ascontiguousarray(hit, dtype=np.bool_),
-        float(spec.origin_x),
-        float(spec.origin_y),
-        float(spec.resolution),
-        window.row0,
-        window.col0,
-        window.height,
-        window.width,
+        start, end, np.ascontiguousarray(hit, dtype=np.bool_), *_window_arguments(spec, window)
     )
     return codes.reshape(window.shape)
 
