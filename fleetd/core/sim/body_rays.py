@@ -2,9 +2,9 @@
 
 Bullet ray-tests a convex body with a GJK cast, a few microseconds per ray whose segment
 crosses the body's bounding box. Every beam of a robot starts inside its own box (just outside
-its body), and robots close together cross each other's boxes with most of their beams: in a
-cluster of eight robots that was nine tenths of a sweep. A body's section by the scan plane is a
-circle (an ellipse stretched by less than 1e-5 m at the tilts a robot drives with), and a
+its body), and robots close together cross each other's boxes with most of their beams: amid
+eight clustered robots that was three quarters of a sweep. A body's section by the scan plane
+is a circle (an ellipse stretched by less than 1e-5 m at tilts under 0.8 degrees), and a
 segment meets a circle in closed form, so the simulation hides the robots from Bullet's ray
 test and intersects their circles here.
 """
