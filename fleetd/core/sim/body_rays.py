@@ -112,7 +112,9 @@ def scan_plane_sections(
 
 
 @numba.njit(cache=True, nogil=True)
-def _fractions_kernel(starts, ends, owners, centres, radius):  # pragma: no cover - compiled
+def _fractions_kernel(
+    starts, ends, owners, centres, present, radius
+):  # pragma: no cover - compiled
     fractions = np.full(starts.shape[0], np.inf)
     squared_radius = radius * radius
     for ray in range(starts.shape[0]):
@@ -123,7 +125,7 @@ def _fractions_kernel(starts, ends, owners, centres, radius):  # pragma: no cove
             continue
         best = np.inf
         for body in range(centres.shape[0]):
-            if body == owners[ray]:
+            if body == owners[ray] or not present[body]:
                 continue
             rel_x = starts[ray, 0] - centres[body, 0]
             rel_y = starts[ray, 1] - centres[body, 1]
@@ -150,6 +152,7 @@ def segment_body_fractions(
     owners: np.ndarray,
     centres: np.ndarray,
     radius_m: float,
+    present: np.ndarray | None = None,
 ) -> np.ndarray:
     """Return the fraction along each segment where it first enters a round body.
 
@@ -166,6 +169,8 @@ def segment_body_fractions(
         Centres of the bodies' sections by the scan plane.
     radius_m : float
         The bodies' radius, m.
+    present : (M,) bool, optional
+        The bodies the scan plane cuts (default: all); the others are skipped.
 
     Returns
     -------
@@ -173,10 +178,14 @@ def segment_body_fractions(
         Fraction of each segment, in [0, 1], where it enters the nearest body; ``inf`` where it
         meets none. A segment starting inside a body enters it at 0.
     """
+    centres = np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 2)
+    if present is None:
+        present = np.ones(len(centres), dtype=np.bool_)
     return _fractions_kernel(
         np.ascontiguousarray(np.asarray(starts, dtype=np.float64)[:, :2]),
         np.ascontiguousarray(np.asarray(ends, dtype=np.float64)[:, :2]),
         np.ascontiguousarray(owners, dtype=np.int64),
-        np.ascontiguousarray(centres, dtype=np.float64).reshape(-1, 2),
+        centres,
+        np.ascontiguousarray(present, dtype=np.bool_),
         float(radius_m),
     )

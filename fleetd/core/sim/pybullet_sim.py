@@ -309,11 +309,11 @@ class PyBulletSim:
 
     def true_pose(self, name: str) -> Pose2D:
         """Ground-truth world pose of one robot."""
-        position, orientation = pybullet.getBasePositionAndOrientation(
-            self._robots[name].body, physicsClientId=self._client
+        return _planar_pose(
+            pybullet.getBasePositionAndOrientation(
+                self._robots[name].body, physicsClientId=self._client
+            )
         )
-        yaw = pybullet.getEulerFromQuaternion(orientation)[2]
-        return Pose2D(position[0], position[1], yaw)
 
     def start_pose(self, name: str) -> Pose2D:
         """The world pose a robot was spawned at."""
@@ -449,14 +449,7 @@ class PyBulletSim:
             pybullet.getBasePositionAndOrientation(robot.body, physicsClientId=self._client)
             for robot in robots
         ]
-        poses = [
-            Pose2D(
-                states[index][0][0],
-                states[index][0][1],
-                pybullet.getEulerFromQuaternion(states[index][1])[2],
-            )
-            for index in sensing
-        ]
+        poses = [_planar_pose(states[index]) for index in sensing]
         lidar = self.settings.lidar
         starts, ends = ray_segments(lidar, poses)
         # the walls and obstacles: the robots are hidden from ray tests (their filter mask)
@@ -474,11 +467,10 @@ class PyBulletSim:
             self._body,
             lidar.mount_height_m,
         )
-        kept = np.flatnonzero(crossed)
-        kept_index = np.full(len(robots), -1)
-        kept_index[kept] = np.arange(len(kept))
-        owners = np.repeat(kept_index[sensing], lidar.beams)
-        bodies = segment_body_fractions(starts, ends, owners, centres[kept], self._body.radius_m)
+        owners = np.repeat(sensing, lidar.beams)
+        bodies = segment_body_fractions(
+            starts, ends, owners, centres, self._body.radius_m, present=crossed
+        )
         fraction = np.minimum(fraction, bodies)
         ranges = ranges_from_fractions(lidar, fraction, np.isfinite(fraction), self._rng)
         ranges = ranges.reshape(len(sensing), -1)
@@ -487,3 +479,9 @@ class PyBulletSim:
             robots[index].scan = LaserScan(
                 self.time_s, angles, ranges[row], lidar.range_min_m, lidar.range_max_m
             )
+
+
+def _planar_pose(state: tuple[tuple[float, ...], tuple[float, ...]]) -> Pose2D:
+    """The (x, y, yaw) of a ``getBasePositionAndOrientation`` result."""
+    position, orientation = state
+    return Pose2D(position[0], position[1], pybullet.getEulerFromQuaternion(orientation)[2])

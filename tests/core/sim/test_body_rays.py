@@ -108,5 +108,10 @@ def test_a_beam_skips_its_own_body_and_starts_inside_another(body):
 def test_a_body_out_of_the_scan_plane_is_not_crossed(body):
     positions = np.array([[0.0, 0.0, 0.033], [1.0, 0.0, 0.5]])
     quaternions = np.array([[0.0, 0.0, 0.0, 1.0]] * 2)
-    _, crossed = scan_plane_sections(positions, quaternions, body, 0.12)
+    centres, crossed = scan_plane_sections(positions, quaternions, body, 0.12)
     assert crossed.tolist() == [True, False]
+    # a beam towards the lifted body passes under it
+    starts, ends = np.array([[0.11, 0.0]]), np.array([[3.5, 0.0]])
+    fractions = segment_body_fractions(starts, ends, np.array([0]), centres, body.radius_m, crossed)
+    assert np.isinf(fractions[0])
+    assert segment_body_fractions(starts, ends, np.array([0]), centres, body.radius_m)[0] < 1.0
