@@ -52,7 +52,8 @@ class GridSpec:
         """Return ``(row, col)`` integer indices of the cells containing world points.
 
         Indices are not clipped; use :meth:`contains` to test them. Scalars give ``np.int64``
-        scalars, arrays ``int64`` arrays.
+        scalars, arrays ``int64`` arrays. Compiled kernels use
+        :func:`fleetd.core.grid_kernels.cell_of`, the same arithmetic.
         """
         if _finite_scalars(x, y):
             # the array path's arithmetic, without numpy's per-call cost (it dominated the

@@ -22,6 +22,7 @@ from fleetd.core.costmap.values import (
     NO_INFORMATION,
     Costmap,
 )
+from fleetd.core.grid_kernels import cell_of
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.filters import CostmapFilters
@@ -296,8 +297,7 @@ def _mark_discs_kernel(
     height, width = seeds.shape
     for k in range(centres.shape[0]):
         centre_x, centre_y = centres[k, 0], centres[k, 1]
-        centre_row = math.floor((centre_y - origin_y) / resolution)
-        centre_col = math.floor((centre_x - origin_x) / resolution)
+        centre_row, centre_col = cell_of(centre_x, centre_y, origin_x, origin_y, resolution)
         for row in range(max(row0, centre_row - reach), min(row0 + height, centre_row + reach + 1)):
             y = origin_y + (row + 0.5) * resolution
             for col in range(
@@ -364,8 +364,9 @@ def _novel_kernel(
         distance = ranges[i]
         if not (math.isfinite(distance) and distance < range_max):
             continue
-        col = math.floor((x0 + distance * cos_heading[i] - origin_x) / resolution)
-        row = math.floor((y0 + distance * sin_heading[i] - origin_y) / resolution)
+        x = x0 + distance * cos_heading[i]
+        y = y0 + distance * sin_heading[i]
+        row, col = cell_of(x, y, origin_x, origin_y, resolution)
         if 0 <= row < height and 0 <= col < width:
             value = cost[row, col]
             if value >= INSCRIBED_INFLATED_OBSTACLE and value != NO_INFORMATION:

@@ -25,6 +25,7 @@ from fleetd.core.costmap.values import (
     LETHAL_OBSTACLE,
     NO_INFORMATION,
 )
+from fleetd.core.grid_kernels import cell_of
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
@@ -38,8 +39,7 @@ _UNKNOWN = NO_INFORMATION
 @numba.njit(cache=True, nogil=True)
 def _cell_cost(cost, origin_x, origin_y, resolution, x, y):
     """Cost of the cell holding (x, y) (m), or -1 outside the grid."""
-    col = math.floor((x - origin_x) / resolution)
-    row = math.floor((y - origin_y) / resolution)
+    row, col = cell_of(x, y, origin_x, origin_y, resolution)
     if 0 <= row < cost.shape[0] and 0 <= col < cost.shape[1]:
         return int(cost[row, col])
     return -1

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from fleetd.core.costmap.values import INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION
+from fleetd.core.grid_kernels import cell_of
 
 if TYPE_CHECKING:
     from fleetd.core.costmap.values import Costmap
@@ -46,8 +47,7 @@ def _blocked_kernel(
     for i in range(path.shape[0]):
         if arc[i] < low_m or arc[i] > high_m:
             continue
-        col = math.floor((path[i, 0] - origin_x) / resolution)
-        row = math.floor((path[i, 1] - origin_y) / resolution)
+        row, col = cell_of(path[i, 0], path[i, 1], origin_x, origin_y, resolution)
         if not (0 <= row < height and 0 <= col < width):
             continue
         value = cost[row, col]
