@@ -19,6 +19,9 @@ Reported at the end, per seed and as the median over seeds (of the per-seed rati
 * ``T99(nearest) / T99(hungarian)`` at ``--compare-at`` robots (target >= 1.25);
 * ``T99 / bound`` for every configuration.
 
+Without 1 in ``--robots`` there are no speed-ups: ``--robots 4`` compares the allocators alone
+(two runs per seed instead of four, and not the longest ones), for many seeds at little cost.
+
 Runs are printed as they finish and all rows are written to ``--out`` (JSON) after each run, so
 an interrupted benchmark keeps what it measured. ``--jobs 2`` runs two simulations in parallel
 processes (spawn); wall time and RTF then include the contention, so read them with care.
@@ -200,6 +203,11 @@ def _ratio(numerator: float | None, denominator: float | None) -> float | None:
     return numerator / denominator
 
 
+def _speedup_sizes(robots: list[int]) -> list[int]:
+    """The fleet sizes whose speed-up over one robot is measured: none without a 1-robot run."""
+    return [count for count in robots if count > 1] if 1 in robots else []
+
+
 def summarize_runs(
     rows: list[dict[str, Any]], robots: list[int], allocator: str, baseline: str, compare_at: int
 ) -> dict[str, Any]:
@@ -244,6 +252,7 @@ def summarize_runs(
     }
     seeds = sorted({row["seed"] for row in rows})
     single = f"1x{allocator}"
+    multi = _speedup_sizes(robots)
     per_seed = []
     for seed in seeds:
         entry: dict[str, Any] = {"seed": seed}
@@ -252,7 +261,7 @@ def summarize_runs(
             for count in robots:
                 here = times.get((seed, f"{count}x{allocator}", level))
                 entry[f"{level}_{count}"] = here
-                if count > 1:
+                if count in multi:
                     entry[f"speedup_{count}{suffix}"] = _ratio(
                         times.get((seed, single, level)), here
                     )
@@ -265,22 +274,25 @@ def summarize_runs(
         per_seed.append(entry)
     medians: dict[str, Any] = {}
     for suffix in ("", "_t90"):
-        for count in robots:
-            if count > 1:
-                medians[f"speedup_{count}{suffix}"] = _median(
-                    [e[f"speedup_{count}{suffix}"] for e in per_seed]
-                )
+        for count in multi:
+            medians[f"speedup_{count}{suffix}"] = _median(
+                [e[f"speedup_{count}{suffix}"] for e in per_seed]
+            )
         if compare_at > 1:
             medians[f"allocator_ratio{suffix}"] = _median(
                 [e[f"allocator_ratio{suffix}"] for e in per_seed]
             )
-    for count in robots:
-        if count > 1:
-            # the ratio of medians, for comparison with the median of ratios
-            medians[f"speedup_{count}_of_medians"] = _ratio(
-                configurations.get(single, {}).get("median_t99_s"),
-                configurations.get(f"{count}x{allocator}", {}).get("median_t99_s"),
-            )
+    for count in multi:
+        # the ratio of medians, for comparison with the median of ratios
+        medians[f"speedup_{count}_of_medians"] = _ratio(
+            configurations.get(single, {}).get("median_t99_s"),
+            configurations.get(f"{count}x{allocator}", {}).get("median_t99_s"),
+        )
+    if compare_at > 1:
+        medians["allocator_ratio_of_medians"] = _ratio(
+            configurations.get(f"{compare_at}x{baseline}", {}).get("median_t99_s"),
+            configurations.get(f"{compare_at}x{allocator}", {}).get("median_t99_s"),
+        )
     anomalies = [
         {"seed": row["seed"], "key": row["key"], "problems": problems}
         for row in rows
@@ -341,7 +353,7 @@ def print_summary(
             f"{c['median_path_length_total_m']:>6.0f} {c['median_overlap_rate']:>7.3f} "
             f"{c['median_coverage_std']:>7.3f}"
         )
-    multi = [count for count in robots if count > 1]
+    multi = _speedup_sizes(robots)
     columns = [f"T99({count})" for count in robots] + [f"S{count}" for count in multi]
     if compare_at > 1:
         columns += [f"T99({compare_at},{baseline[:4]})", f"{baseline[:4]}/{allocator[:4]}"]
@@ -383,9 +395,11 @@ def print_summary(
         )
     if compare_at > 1:
         value = medians.get("allocator_ratio")
+        of_medians = _fmt(medians.get("allocator_ratio_of_medians"), ".2f")
         print(
-            f"T99({baseline})/T99({allocator}) at {compare_at} robots = {_fmt(value, '.2f')}, "
-            f"target >= {TARGET_ALLOCATOR_RATIO}: {_verdict(value, TARGET_ALLOCATOR_RATIO)}"
+            f"T99({baseline})/T99({allocator}) at {compare_at} robots = {_fmt(value, '.2f')} "
+            f"(ratio of medians {of_medians}), target >= {TARGET_ALLOCATOR_RATIO}: "
+            f"{_verdict(value, TARGET_ALLOCATOR_RATIO)}"
         )
     on_t90 = [f"S{count} {_fmt(medians.get(f'speedup_{count}_t90'), '.2f')}x" for count in multi]
     if compare_at > 1:
@@ -461,8 +475,6 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results.json"))
     parser.add_argument("--log-level", default="WARNING")
     args = parser.parse_args()
-    if 1 not in args.robots:
-        parser.error("--robots must include 1: speed-ups are relative to one robot")
     robots = sorted(set(args.robots))
     compare_at = args.compare_at if args.compare_at is not None else max(robots)
     _setup_logging(args.log_level)

@@ -1,0 +1,87 @@
+"""bench/bench_explore.py's summary: per-seed ratios, their medians, the allocator-only mode."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+_PATH = Path(__file__).resolve().parents[2] / "bench" / "bench_explore.py"
+
+
+def _load_bench_explore():
+    # bench/ is a folder of scripts, not a package: load the module from its file
+    spec = importlib.util.spec_from_file_location("bench_explore_summary", _PATH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while building a class
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = _load_bench_explore()
+
+
+def run(seed: int, robots: int, allocator: str, t99: float | None) -> dict:
+    """A row as run_one returns it, with what the summary reads."""
+    return {
+        "seed": seed,
+        "robots": robots,
+        "allocator": allocator,
+        "key": f"{robots}x{allocator}",
+        "phase": "complete",
+        "coverage": 1.0 if t99 is not None else 0.95,
+        "t90_s": None if t99 is None else 0.8 * t99,
+        "t99_s": t99,
+        "sim_time_s": 2000.0 if t99 is None else t99 + 10.0,
+        "wall_time_s": 100.0,
+        "real_time_factor": 10.0,
+        "collisions": 0,
+        "path_length_total_m": 100.0,
+        "overlap_rate": 0.5,
+        "coverage_std": 0.01,
+        "goals_failed": 0,
+        "goal_failures": {},
+        "bound": {"bound_s": 100.0, "sweep_s": 80.0, "travel_s": 100.0, "unreached_cells": 0},
+    }
+
+
+def test_allocators_alone_are_compared_without_speed_ups():
+    rows = [
+        run(0, 4, "hungarian", 400.0),
+        run(0, 4, "nearest", 500.0),
+        run(1, 4, "hungarian", 500.0),
+        run(1, 4, "nearest", 550.0),
+        run(2, 4, "hungarian", 450.0),
+        run(2, 4, "nearest", 450.0),
+    ]
+    summary = bench.summarize_runs(rows, [4], "hungarian", "nearest", 4)
+    medians = summary["medians"]
+    assert not [key for key in medians if key.startswith("speedup")]
+    assert medians["allocator_ratio"] == pytest.approx(1.1)  # of 1.25, 1.1, 1.0
+    assert medians["allocator_ratio_of_medians"] == pytest.approx(500.0 / 450.0)
+    assert [entry["allocator_ratio"] for entry in summary["per_seed"]] == pytest.approx(
+        [1.25, 1.1, 1.0]
+    )
+    bench.print_summary(summary, [4], "hungarian", "nearest", 4)  # prints without speed-ups
+
+
+def test_speed_ups_are_per_seed_and_a_run_that_never_got_there_is_infinitely_slow():
+    rows = [
+        run(0, 1, "hungarian", 1600.0),
+        run(0, 4, "hungarian", 400.0),
+        run(0, 4, "nearest", None),
+        run(1, 1, "hungarian", 1500.0),
+        run(1, 4, "hungarian", 500.0),
+        run(1, 4, "nearest", 600.0),
+    ]
+    summary = bench.summarize_runs(rows, [1, 4], "hungarian", "nearest", 4)
+    per_seed = summary["per_seed"]
+    assert [entry["speedup_4"] for entry in per_seed] == pytest.approx([4.0, 3.0])
+    assert summary["medians"]["speedup_4"] == pytest.approx(3.5)
+    assert math.isinf(per_seed[0]["allocator_ratio"])
+    assert per_seed[1]["allocator_ratio"] == pytest.approx(1.2)
+    assert [a["seed"] for a in summary["anomalies"]] == [0]
