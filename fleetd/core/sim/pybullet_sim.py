@@ -41,8 +41,8 @@ _WHEEL_JOINTS = (0, 1)
 _CASTER_LINK = 2
 _WHEEL_TORQUE_NM = 1.5
 _RELEASE_M = 0.01
-_ROBOT_RADIUS_M = 0.105
-"""The URDF body's radius plus a little, m (for the obstacles' stop rule)."""
+_STOP_MARGIN_M = 0.005
+"""Added to the URDF body's radius in the obstacles' stop rule, m."""
 _URDF = resources.files("fleetd.core.sim").joinpath("diffbot.urdf")
 _BODY_ID = itemgetter(0)
 """A rayTestBatch result's hit body id (-1: no hit)."""
@@ -423,7 +423,7 @@ class PyBulletSim:
         """Advance every obstacle one physics step, unless a robot is just ahead of it."""
         robots = np.array([(pose.x, pose.y) for pose in map(self.true_pose, self._robots)])
         robots = robots.reshape(-1, 2)
-        body_radius = _ROBOT_RADIUS_M
+        body_radius = self._body.radius_m + _STOP_MARGIN_M
         for obstacle in self._obstacles:
             pose = obstacle.patrol.pose
             offset = robots - (pose.x, pose.y)
