@@ -2,27 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "bench_explore.py"
+from tests.support.bench_scripts import load_bench_script
 
-
-def _load_bench_explore():
-    # bench/ is a folder of scripts, not a package: load the module from its file
-    spec = importlib.util.spec_from_file_location("bench_explore_summary", _PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while building a class
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _load_bench_explore()
+bench = load_bench_script("bench_explore.py")
 
 
 def run(seed: int, robots: int, allocator: str, t99: float | None) -> dict:

@@ -2,31 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fleetd.core.grid import GridSpec
 from fleetd.core.world.reachability import reachable_free_mask
+from tests.support.bench_scripts import load_bench_script
 
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "lower_bound.py"
-
-
-def _load_lower_bound():
-    # bench/ is a folder of scripts, not a package: load the module from its file
-    spec = importlib.util.spec_from_file_location("bench_lower_bound", _PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while building a class
-    spec.loader.exec_module(module)
-    return module
-
-
-lb = _load_lower_bound()
+lb = load_bench_script("lower_bound.py")
 
 RES = 0.1
 
