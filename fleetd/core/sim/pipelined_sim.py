@@ -18,6 +18,7 @@ import math
 import multiprocessing
 import pickle
 import signal
+import time
 import traceback
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
@@ -53,6 +54,8 @@ class _Snapshot:
     collisions: int
     robots: tuple[_RobotState, ...]
     obstacles: tuple[tuple[float, float, float], ...]
+    cpu_s: float = 0.0
+    """CPU time the simulation process has used so far, s."""
 
 
 class SimProcessError(RuntimeError):
@@ -141,6 +144,7 @@ def _snapshot(sim: PyBulletSim, stamps: dict[str, float]) -> _Snapshot:
         sim.collision_count(),
         tuple(robots),
         tuple(_xyt(pose) for pose in sim.obstacle_poses()),
+        time.process_time(),
     )
 
 
@@ -245,6 +249,12 @@ class PipelinedSim:
     def time_s(self) -> float:
         """Sim time of the state the fleet sees, s."""
         return self._snapshot.time_s
+
+    @property
+    def process_cpu_s(self) -> float:
+        """CPU time (user + system, s) the simulation process had used when it produced the
+        state the fleet sees: building the world, spawning, stepping, sensing."""
+        return self._snapshot.cpu_s
 
     def robot_names(self) -> list[str]:
         """Namespaces of the robots, in spawn order."""

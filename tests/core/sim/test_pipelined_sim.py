@@ -73,6 +73,18 @@ def test_commands_reach_the_wheels_one_control_period_late():
         assert sim.odometry("bot0").linear == pytest.approx(0.2, abs=0.02)
 
 
+def test_the_simulation_process_reports_the_cpu_it_spent():
+    with PipelinedSim(box_room(), SETTINGS) as sim:
+        sim.add_robot("bot0", Pose2D(0.0, 0.0, 0.0))
+        built = sim.process_cpu_s  # the child built the walls and spawned the robot
+        for _ in range(20):
+            sim.step(0.5)  # 10 s of physics and LiDAR
+        stepped = sim.process_cpu_s - built
+    assert built > 0.0
+    # the child's own clock: the parent only waited meanwhile
+    assert stepped > 0.01
+
+
 def test_bad_use_is_refused_with_the_reason():
     with PipelinedSim(box_room(), SETTINGS) as sim:
         sim.add_robot("bot0", Pose2D(0.0, 0.0, 0.0))
