@@ -10,7 +10,8 @@ import numba
 import numpy as np
 
 from fleetd.core.grid import GridSpec
-from fleetd.core.mapping.raytrace import FREE_CODE, CellWindow, beam_codes, scan_rays
+from fleetd.core.grid_kernels import cell_of
+from fleetd.core.mapping.raytrace import FREE_CODE, codes_kernel, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -19,21 +20,56 @@ logger = logging.getLogger(__name__)
 
 
 @numba.njit(cache=True, nogil=True)
-def _apply_codes(log_odds, observed, codes, l_free, l_occ, l_min, l_max):  # pragma: no cover
-    """Add ``l_free`` where ``codes`` says free, ``l_occ`` where hit; clamp; mark observed.
+def _integrate_rays(
+    log_odds,
+    observed,
+    origin_x,
+    origin_y,
+    resolution,
+    sensor_xy,
+    end_xy,
+    hit,
+    l_free,
+    l_occ,
+    l_min,
+    l_max,
+):  # pragma: no cover - compiled
+    """Trace one scan's beams and fold their codes into the grid, in the scan's window.
 
-    ``log_odds``, ``observed`` and ``codes`` are same-shape windows (views) of the map; the
-    cells without a code are not touched (they hold clamped values already).
+    The window is the smallest block holding the sensor's cell and every end cell, clipped to
+    the grid (:meth:`CellWindow.covering`); :func:`codes_kernel` gives each of its cells a
+    code, and coded cells get ``l_free`` (free) or ``l_occ`` (hit), clamped to
+    ``[l_min, l_max]``, and are marked observed. Cells without a code are not touched.
     """
-    height, width = codes.shape
-    for row in range(height):
-        for col in range(width):
-            code = codes[row, col]
+    height, width = log_odds.shape
+    count = end_xy.shape[0]
+    row_low, col_low = cell_of(sensor_xy[0], sensor_xy[1], origin_x, origin_y, resolution)
+    row_high, col_high = row_low, col_low
+    for i in range(count):
+        row, col = cell_of(end_xy[i, 0], end_xy[i, 1], origin_x, origin_y, resolution)
+        row_low, row_high = min(row_low, row), max(row_high, row)
+        col_low, col_high = min(col_low, col), max(col_high, col)
+    row0, col0 = max(row_low, 0), max(col_low, 0)
+    window_height = min(row_high + 1, height) - row0
+    window_width = min(col_high + 1, width) - col0
+    if window_height <= 0 or window_width <= 0:
+        return
+    start_xy = np.empty((count, 2))
+    start_xy[:, 0] = sensor_xy[0]
+    start_xy[:, 1] = sensor_xy[1]
+    codes = codes_kernel(
+        start_xy, end_xy, hit, origin_x, origin_y, resolution, row0, col0,
+        window_height, window_width,
+    )  # fmt: skip
+    for row in range(window_height):
+        for col in range(window_width):
+            code = codes[row * window_width + col]
             if code == 0:
                 continue
             step = l_free if code == FREE_CODE else l_occ
-            log_odds[row, col] = min(max(log_odds[row, col] + step, l_min), l_max)
-            observed[row, col] = True
+            value = log_odds[row0 + row, col0 + col] + step
+            log_odds[row0 + row, col0 + col] = min(max(value, l_min), l_max)
+            observed[row0 + row, col0 + col] = True
 
 
 class LogOddsMap:
@@ -137,16 +173,19 @@ class LogOddsMap:
         if rays.hit.size == 0:
             return
         end_xy = rays.points(np.where(rays.hit, rays.return_lengths_m, rays.range_max))
-        xs = np.append(end_xy[:, 0], rays.origin_xy[0])
-        ys = np.append(end_xy[:, 1], rays.origin_xy[1])
-        self.ensure_contains(float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max()))
-        rows, cols = self.spec.world_to_cell(xs, ys)
-        window = CellWindow.covering(rows, cols, self.spec)
-        codes = beam_codes(self.spec, rays.origin_xy, end_xy, rays.hit, window=window)
+        sensor_x, sensor_y = (float(v) for v in rays.origin_xy)
+        self.ensure_contains(
+            min(float(end_xy[:, 0].min()), sensor_x),
+            max(float(end_xy[:, 0].max()), sensor_x),
+            min(float(end_xy[:, 1].min()), sensor_y),
+            max(float(end_xy[:, 1].max()), sensor_y),
+        )
+        spec = self.spec
         # float32 like the grid, so that a step and a clamp round as the grid's own values
         l_free, l_occ, l_min, l_max = np.float32([self.l_free, self.l_occ, self.l_min, self.l_max])
-        _apply_codes(
-            self.log_odds[window.slices], self.observed[window.slices], codes,
+        _integrate_rays(
+            self.log_odds, self.observed, float(spec.origin_x), float(spec.origin_y),
+            float(spec.resolution), rays.origin_xy, end_xy, rays.hit,
             l_free, l_occ, l_min, l_max,
         )  # fmt: skip
 

@@ -355,10 +355,15 @@ def _window_segments(
 
 
 @numba.njit(cache=True, nogil=True)
-def _codes_kernel(
+def codes_kernel(
     start_xy, end_xy, hit, origin_x, origin_y, resolution, row0, col0, height, width
 ):  # pragma: no cover - compiled
-    """:func:`beam_codes` over a ``height x width`` window at ``(row0, col0)``, flat."""
+    """:func:`beam_codes` over a ``height x width`` window at ``(row0, col0)``, flat.
+
+    The compiled core, for kernels that trace a scan and use its codes in one call:
+    ``start_xy``, ``end_xy`` (N, 2) float64 C-contiguous, ``hit`` (N,) bool; returns
+    (height * width,) uint8.
+    """
     u0, v0, u1, v1, kept, end_kept = _window_segments(
         start_xy, end_xy, origin_x, origin_y, resolution, row0, col0, height, width
     )
@@ -504,7 +509,7 @@ def beam_codes(
     if window.height * window.width == 0 or len(end_xy) == 0:
         return np.zeros(window.shape, dtype=np.uint8)
     start, end = _segments_xy(start_xy, end_xy)
-    codes = _codes_kernel(
+    codes = codes_kernel(
         start, end, np.ascontiguousarray(hit, dtype=np.bool_), *_window_arguments(spec, window)
     )
     return codes.reshape(window.shape)
