@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from fleetd.core.costmap.static_layer import CostmapError
 from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION
-from fleetd.core.mapping.raytrace import FREE_CODE, CellWindow, beam_codes, scan_rays
+from fleetd.core.grid_kernels import cell_of
+from fleetd.core.mapping.raytrace import FREE_CODE, RETURN_NUDGE_M, codes_kernel, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -53,6 +55,84 @@ def overlap_slices(
         (slice(row0, row1), slice(col0, col1)),
         (slice(row0 + row_shift, row1 + row_shift), slice(col0 + col_shift, col1 + col_shift)),
     )
+
+
+@numba.njit(cache=True, nogil=True)
+def _clear_and_mark(
+    cost,
+    marked_at_s,
+    origin_x,
+    origin_y,
+    resolution,
+    sensor_xy,
+    directions_xy,
+    ranges_m,
+    hit,
+    no_return_length_m,
+    raytrace_range_m,
+    obstacle_range_m,
+    stamp_s,
+):  # pragma: no cover - compiled
+    """Clear, then mark, one scan's beams in the layer's grid (see :meth:`ObstacleLayer.update`).
+
+    Each beam (``ranges_m`` inf without a return) clears from ``raytrace_range_m[0]`` out to
+    its return (:data:`RETURN_NUDGE_M` past the range) or ``no_return_length_m``, at most
+    ``raytrace_range_m[1]``; the clearing works in the window of the clearing segments' cells
+    (:func:`codes_kernel`, which never clears a returning beam's end cell). A return within
+    ``obstacle_range_m`` ([min, max)) then marks its cell lethal at ``stamp_s``.
+    """
+    height, width = cost.shape
+    count = ranges_m.shape[0]
+    sensor_x, sensor_y = sensor_xy[0], sensor_xy[1]
+    start_xy = np.empty((count, 2))
+    end_xy = np.empty((count, 2))
+    ends_at_return = np.empty(count, dtype=np.bool_)
+    clearing = 0
+    row_low, col_low, row_high, col_high = height, width, -1, -1
+    for i in range(count):
+        returned_m = ranges_m[i] + RETURN_NUDGE_M
+        clear_end = min(returned_m if hit[i] else no_return_length_m, raytrace_range_m[1])
+        clear_start = min(raytrace_range_m[0], clear_end)
+        if not clear_end > clear_start:
+            continue
+        start_xy[clearing, 0] = sensor_x + directions_xy[i, 0] * clear_start
+        start_xy[clearing, 1] = sensor_y + directions_xy[i, 1] * clear_start
+        end_xy[clearing, 0] = sensor_x + directions_xy[i, 0] * clear_end
+        end_xy[clearing, 1] = sensor_y + directions_xy[i, 1] * clear_end
+        # the return itself ends the clearing ray when it lies within clearing range
+        ends_at_return[clearing] = hit[i] and returned_m <= raytrace_range_m[1]
+        for point in range(2):
+            xy = start_xy if point == 0 else end_xy
+            row, col = cell_of(xy[clearing, 0], xy[clearing, 1], origin_x, origin_y, resolution)
+            row_low, row_high = min(row_low, row), max(row_high, row)
+            col_low, col_high = min(col_low, col), max(col_high, col)
+        clearing += 1
+    row0, col0 = max(row_low, 0), max(col_low, 0)
+    window_height = min(row_high + 1, height) - row0
+    window_width = min(col_high + 1, width) - col0
+    if clearing and window_height > 0 and window_width > 0:
+        codes = codes_kernel(
+            start_xy[:clearing], end_xy[:clearing], ends_at_return[:clearing],
+            origin_x, origin_y, resolution, row0, col0, window_height, window_width,
+        )  # fmt: skip
+        for row in range(window_height):
+            for col in range(window_width):
+                if codes[row * window_width + col] == FREE_CODE:
+                    cost[row0 + row, col0 + col] = FREE_SPACE
+    for i in range(count):
+        if not (hit[i] and obstacle_range_m[0] <= ranges_m[i] < obstacle_range_m[1]):
+            continue
+        returned_m = ranges_m[i] + RETURN_NUDGE_M
+        row, col = cell_of(
+            sensor_x + directions_xy[i, 0] * returned_m,
+            sensor_y + directions_xy[i, 1] * returned_m,
+            origin_x,
+            origin_y,
+            resolution,
+        )
+        if 0 <= row < height and 0 <= col < width:
+            cost[row, col] = LETHAL_OBSTACLE
+            marked_at_s[row, col] = stamp_s
 
 
 class ObstacleLayer:
@@ -209,32 +289,19 @@ class ObstacleLayer:
         """
         self.expire(stamp_s, self._reach(pose))
         rays = scan_rays(pose, ranges, angles, range_min, range_max)
-        no_return_length = rays.range_max if self.clear_on_no_return else 0.0
-        measured = np.where(rays.hit, rays.return_lengths_m, no_return_length)
-        clear_end = np.minimum(measured, self.raytrace_max_range_m)
-        clear_start = np.minimum(self.raytrace_min_range_m, clear_end)
-        clears = clear_end > clear_start
-        # The return itself ends the clearing ray when it lies within clearing range.
-        ends_at_return = rays.hit & (rays.return_lengths_m <= self.raytrace_max_range_m)
-        start_xy = rays.points(clear_start[clears], clears)
-        end_xy = rays.points(clear_end[clears], clears)
-        if end_xy.size:
-            # Work in the scan's bounding window, not the whole grid.
-            rows, cols = self.spec.world_to_cell(
-                np.concatenate((start_xy[:, 0], end_xy[:, 0])),
-                np.concatenate((start_xy[:, 1], end_xy[:, 1])),
-            )
-            window = CellWindow.covering(rows, cols, self.spec)
-            codes = beam_codes(self.spec, start_xy, end_xy, ends_at_return[clears], window=window)
-            self.cost[window.slices][codes == FREE_CODE] = FREE_SPACE
-        marks = (
-            rays.hit
-            & (rays.ranges_m < self.obstacle_max_range_m)
-            & (rays.ranges_m >= self.obstacle_min_range_m)
+        spec = self.spec
+        _clear_and_mark(
+            self.cost,
+            self.marked_at_s,
+            float(spec.origin_x),
+            float(spec.origin_y),
+            float(spec.resolution),
+            rays.origin_xy,
+            rays.directions_xy,
+            rays.ranges_m,
+            rays.hit,
+            rays.range_max if self.clear_on_no_return else 0.0,
+            np.array([self.raytrace_min_range_m, self.raytrace_max_range_m]),
+            np.array([self.obstacle_min_range_m, self.obstacle_max_range_m]),
+            float(stamp_s),
         )
-        mark_xy = rays.points(rays.return_lengths_m[marks], marks)
-        rows, cols = self.spec.world_to_cell(mark_xy[:, 0], mark_xy[:, 1])
-        inside = self.spec.contains(rows, cols)
-        rows, cols = rows[inside], cols[inside]
-        self.cost[rows, cols] = LETHAL_OBSTACLE
-        self.marked_at_s[rows, cols] = stamp_s
