@@ -13,8 +13,10 @@ path, so the drift's variance after driving ``L`` metres is ``k * L`` whatever t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -92,6 +94,20 @@ class OdometryNoiseModel:
         self._slip_left_s = np.zeros(count)
         self._slip_side = np.zeros(count)
         """+1: the left wheel slips, -1: the right one, 0: none."""
+        self._parameters = np.array(
+            [
+                noise.translation_scale_error,
+                noise.rotation_scale_error,
+                noise.translation_variance_per_m,
+                noise.rotation_variance_per_rad,
+                noise.rotation_variance_per_m,
+                noise.slip_duration_s,
+                noise.slip_fraction,
+                wheel_separation_m,
+            ],
+            dtype=np.float64,
+        )
+        """The error parameters as :func:`_corrupt_kernel` takes them."""
 
     def corrupt(
         self, distance_m: np.ndarray, rotation_rad: np.ndarray, dt_s: float
@@ -113,42 +129,89 @@ class OdometryNoiseModel:
             The reported increments.
         """
         noise = self.noise
-        distance = np.asarray(distance_m, dtype=np.float64)
-        rotation = np.asarray(rotation_rad, dtype=np.float64)
-        travel = np.abs(distance)
-        turn = np.abs(rotation)
+        distance = np.ascontiguousarray(distance_m, dtype=np.float64)
+        rotation = np.ascontiguousarray(rotation_rad, dtype=np.float64)
         rng = self._rng
-        reported_distance = distance * (1.0 + noise.translation_scale_error)
-        reported_rotation = rotation * (1.0 + noise.rotation_scale_error)
-        distance_sigma = np.sqrt(noise.translation_variance_per_m * travel)
-        rotation_sigma = np.sqrt(
-            noise.rotation_variance_per_rad * turn + noise.rotation_variance_per_m * travel
+        distance_normal = rng.standard_normal(distance.shape)
+        rotation_normal = rng.standard_normal(rotation.shape)
+        slips = noise.slip_rate_hz > 0.0 and noise.slip_fraction != 0.0
+        if slips:
+            # the draws of the slip events, in the order the model has always drawn them
+            starting = (self._slip_left_s <= 0.0) & (
+                rng.random(distance.shape) < noise.slip_rate_hz * dt_s
+            )
+            left_side = rng.random(int(starting.sum())) < 0.5
+        else:
+            starting = np.zeros(distance.shape, dtype=np.bool_)
+            left_side = np.zeros(0, dtype=np.bool_)
+        return _corrupt_kernel(
+            distance,
+            rotation,
+            distance_normal,
+            rotation_normal,
+            self._parameters,
+            float(dt_s),
+            slips,
+            starting,
+            left_side,
+            self._slip_left_s,
+            self._slip_side,
         )
-        reported_distance = reported_distance + distance_sigma * rng.standard_normal(travel.shape)
-        reported_rotation = reported_rotation + rotation_sigma * rng.standard_normal(turn.shape)
-        if noise.slip_rate_hz > 0.0 and noise.slip_fraction != 0.0:
-            extra_distance, extra_rotation = self._slip(distance, rotation, dt_s)
-            reported_distance += extra_distance
-            reported_rotation += extra_rotation
-        return reported_distance, reported_rotation
 
-    def _slip(
-        self, distance: np.ndarray, rotation: np.ndarray, dt_s: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Extra motion reported by slipping wheels; starts and ends slip events."""
-        noise = self.noise
-        rng = self._rng
-        starting = (self._slip_left_s <= 0.0) & (
-            rng.random(distance.shape) < noise.slip_rate_hz * dt_s
+
+@numba.njit(cache=True, nogil=True)
+def _corrupt_kernel(
+    distance,
+    rotation,
+    distance_normal,
+    rotation_normal,
+    parameters,
+    dt_s,
+    slips,
+    starting,
+    left_side,
+    slip_left_s,
+    slip_side,
+):  # pragma: no cover - compiled
+    """:meth:`OdometryNoiseModel.corrupt`'s arithmetic on the draws it made, element-wise.
+
+    ``parameters``: translation and rotation scale errors, the three variances, slip duration
+    and fraction, wheel separation; ``dt_s`` the step. Starts, runs and ends the slip events in
+    ``slip_left_s`` / ``slip_side`` (+1 left wheel, -1 right) when ``slips``.
+    """
+    (
+        translation_scale, rotation_scale, translation_variance, rotation_variance_per_rad,
+        rotation_variance_per_m, slip_duration_s, slip_fraction, separation,
+    ) = parameters  # fmt: skip
+    count = distance.shape[0]
+    reported_distance = np.empty(count)
+    reported_rotation = np.empty(count)
+    started = 0
+    for i in range(count):
+        travel, turn = abs(distance[i]), abs(rotation[i])
+        reported_distance[i] = (
+            distance[i] * (1.0 + translation_scale)
+            + math.sqrt(translation_variance * travel) * distance_normal[i]
         )
-        self._slip_left_s[starting] = noise.slip_duration_s
-        self._slip_side[starting] = np.where(rng.random(int(starting.sum())) < 0.5, 1.0, -1.0)
-        slipping = self._slip_left_s > 0.0
-        side = np.where(slipping, self._slip_side, 0.0)
-        half_base = 0.5 * self._separation
+        reported_rotation[i] = (
+            rotation[i] * (1.0 + rotation_scale)
+            + math.sqrt(rotation_variance_per_rad * turn + rotation_variance_per_m * travel)
+            * rotation_normal[i]
+        )
+        if not slips:
+            continue
+        if starting[i]:
+            slip_left_s[i] = slip_duration_s
+            slip_side[i] = 1.0 if left_side[started] else -1.0
+            started += 1
+        slipping = slip_left_s[i] > 0.0
+        side = slip_side[i] if slipping else 0.0
         # the slipping wheel's travel: left = d - b/2 * dtheta, right = d + b/2 * dtheta
-        wheel = distance - side * half_base * rotation
-        extra_wheel = noise.slip_fraction * wheel * np.abs(side)
-        self._slip_left_s[slipping] -= dt_s
+        wheel = distance[i] - side * (0.5 * separation) * rotation[i]
+        extra_wheel = slip_fraction * wheel * abs(side)
+        if slipping:
+            slip_left_s[i] -= dt_s
         # extra travel of one wheel moves the centre by half of it and turns the body
-        return 0.5 * extra_wheel, -side * extra_wheel / self._separation
+        reported_distance[i] += 0.5 * extra_wheel
+        reported_rotation[i] += -side * extra_wheel / separation
+    return reported_distance, reported_rotation

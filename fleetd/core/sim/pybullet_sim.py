@@ -20,8 +20,8 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.sim.body_rays import BodyCylinder, scan_plane_sections, segment_body_fractions
 from fleetd.core.sim.diffdrive import (
     DiffDriveGeometry,
-    integrate_body_increment,
-    wheel_increment_to_body,
+    integrate_body_increments,
+    wheel_encoder_step,
 )
 from fleetd.core.sim.lidar import LidarSpec, ranges_from_fractions, ray_segments
 from fleetd.core.sim.messages import LaserScan, Odometry
@@ -100,9 +100,6 @@ class _Robot:
     body: int
     start: Pose2D
     command: tuple[float, float] = (0.0, 0.0)
-    wheel_angles: tuple[float, float] = (0.0, 0.0)
-    odom_pose: Pose2D = field(default_factory=lambda: Pose2D(0.0, 0.0, 0.0))
-    odom_twist: tuple[float, float] = (0.0, 0.0)
     scan: LaserScan | None = None
     stuck: bool = False
     lidar_phase: int = 0
@@ -146,6 +143,10 @@ class PyBulletSim:
         self._step_count = 0
         self._robots: dict[str, _Robot] = {}
         self._robot_bodies: set[int] = set()
+        # wheel odometry, one row per robot in spawn order
+        self._wheel_angles = np.zeros((0, 2))
+        self._odom_xyt = np.zeros((0, 3))
+        self._odom_twist = np.zeros((0, 2))
         self._obstacles: list[_Obstacle] = []
         self._touching: set[tuple[int, int]] = set()
         self._collisions = 0
@@ -217,6 +218,9 @@ class PyBulletSim:
             body=body, start=pose, lidar_phase=group * self._lidar_phase_steps
         )
         self._robot_bodies.add(body)
+        self._wheel_angles = np.vstack((self._wheel_angles, np.zeros((1, 2))))
+        self._odom_xyt = np.vstack((self._odom_xyt, np.zeros((1, 3))))
+        self._odom_twist = np.vstack((self._odom_twist, np.zeros((1, 2))))
         self._apply_command(self._robots[name])
 
     def add_obstacle(
@@ -304,8 +308,10 @@ class PyBulletSim:
 
     def odometry(self, name: str) -> Odometry:
         """Wheel odometry of one robot in its odom frame (identity at its spawn pose)."""
-        robot = self._robots[name]
-        return Odometry(self.time_s, robot.odom_pose, *robot.odom_twist)
+        index = list(self._robots).index(name)
+        x, y, theta = (float(value) for value in self._odom_xyt[index])
+        linear, angular = (float(value) for value in self._odom_twist[index])
+        return Odometry(self.time_s, Pose2D(x, y, theta), linear, angular)
 
     def true_pose(self, name: str) -> Pose2D:
         """Ground-truth world pose of one robot."""
@@ -349,35 +355,40 @@ class PyBulletSim:
         )
 
     def _update_odometry(self) -> None:
+        """Integrate every robot's wheel encoders (and their errors) over one physics step."""
+        count = len(self._robots)
+        if count == 0:
+            return
         drive = self.settings.drive
-        robots = list(self._robots.values())
-        distances = np.zeros(len(robots))
-        rotations = np.zeros(len(robots))
-        for index, robot in enumerate(robots):
-            states = pybullet.getJointStates(
-                robot.body, list(_WHEEL_JOINTS), physicsClientId=self._client
-            )
-            left, right = states[0][0], states[1][0]
-            distances[index], rotations[index] = wheel_increment_to_body(
-                left - robot.wheel_angles[0], right - robot.wheel_angles[1], drive
-            )
-            robot.wheel_angles = (left, right)
-            left_speed, right_speed = states[0][1], states[1][1]
-            robot.odom_twist = (
-                0.5 * drive.wheel_radius_m * (left_speed + right_speed),
-                drive.wheel_radius_m * (right_speed - left_speed) / drive.wheel_separation_m,
-            )
+        wheels = list(_WHEEL_JOINTS)
+        # (N, 4): left angle and speed, right angle and speed
+        encoders = np.array(
+            [
+                [value for state in states for value in state[:2]]
+                for states in (
+                    pybullet.getJointStates(robot.body, wheels, physicsClientId=self._client)
+                    for robot in self._robots.values()
+                )
+            ]
+        )
+        distances, rotations = np.empty(count), np.empty(count)
+        wheel_encoder_step(
+            encoders,
+            self._wheel_angles,
+            drive.wheel_radius_m,
+            drive.wheel_separation_m,
+            distances,
+            rotations,
+            self._odom_twist,
+        )
         noise = self.settings.odometry_noise
         if noise.enabled:
-            if self._odometry_noise is None or self._odometry_noise.count != len(robots):
+            if self._odometry_noise is None or self._odometry_noise.count != count:
                 self._odometry_noise = OdometryNoiseModel(
-                    noise, len(robots), drive.wheel_separation_m, self._odometry_rng
+                    noise, count, drive.wheel_separation_m, self._odometry_rng
                 )
             distances, rotations = self._odometry_noise.corrupt(distances, rotations, self._dt)
-        for robot, distance, rotation in zip(robots, distances, rotations, strict=True):
-            robot.odom_pose = integrate_body_increment(
-                robot.odom_pose, float(distance), float(rotation)
-            )
+        integrate_body_increments(self._odom_xyt, distances, rotations)
 
     def _count_contacts(self) -> None:
         """Count a collision event when a robot starts touching a wall or another robot.
