@@ -99,6 +99,8 @@ class SimSettings:
 class _Robot:
     body: int
     start: Pose2D
+    row: int
+    """This robot's row in the simulation's odometry arrays (spawn order)."""
     command: tuple[float, float] = (0.0, 0.0)
     scan: LaserScan | None = None
     stuck: bool = False
@@ -215,7 +217,10 @@ class PyBulletSim:
             )
         group = len(self._robots) % self._lidar_phases
         self._robots[name] = _Robot(
-            body=body, start=pose, lidar_phase=group * self._lidar_phase_steps
+            body=body,
+            start=pose,
+            row=len(self._robots),
+            lidar_phase=group * self._lidar_phase_steps,
         )
         self._robot_bodies.add(body)
         self._wheel_angles = np.vstack((self._wheel_angles, np.zeros((1, 2))))
@@ -308,9 +313,9 @@ class PyBulletSim:
 
     def odometry(self, name: str) -> Odometry:
         """Wheel odometry of one robot in its odom frame (identity at its spawn pose)."""
-        index = list(self._robots).index(name)
-        x, y, theta = (float(value) for value in self._odom_xyt[index])
-        linear, angular = (float(value) for value in self._odom_twist[index])
+        row = self._robots[name].row
+        x, y, theta = (float(value) for value in self._odom_xyt[row])
+        linear, angular = (float(value) for value in self._odom_twist[row])
         return Odometry(self.time_s, Pose2D(x, y, theta), linear, angular)
 
     def true_pose(self, name: str) -> Pose2D:
