@@ -11,7 +11,7 @@ import numpy as np
 from fleetd.core.costmap.static_layer import CostmapError
 from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION
 from fleetd.core.grid_kernels import cell_of
-from fleetd.core.mapping.raytrace import FREE_CODE, RETURN_NUDGE_M, codes_kernel, scan_rays
+from fleetd.core.mapping.raytrace import FREE_CODE, RETURN_NUDGE_M, covering_codes, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -69,17 +69,19 @@ def _clear_and_mark(
     ranges_m,
     hit,
     no_return_length_m,
-    raytrace_range_m,
-    obstacle_range_m,
+    raytrace_min_m,
+    raytrace_max_m,
+    obstacle_min_m,
+    obstacle_max_m,
     stamp_s,
 ):  # pragma: no cover - compiled
     """Clear, then mark, one scan's beams in the layer's grid (see :meth:`ObstacleLayer.update`).
 
-    Each beam (``ranges_m`` inf without a return) clears from ``raytrace_range_m[0]`` out to
-    its return (:data:`RETURN_NUDGE_M` past the range) or ``no_return_length_m``, at most
-    ``raytrace_range_m[1]``; the clearing works in the window of the clearing segments' cells
-    (:func:`codes_kernel`, which never clears a returning beam's end cell). A return within
-    ``obstacle_range_m`` ([min, max)) then marks its cell lethal at ``stamp_s``.
+    Each beam (``ranges_m`` inf without a return) clears from ``raytrace_min_m`` out to its
+    return (:data:`RETURN_NUDGE_M` past the range) or ``no_return_length_m``, at most
+    ``raytrace_max_m``; the clearing works in the window of the clearing segments' cells
+    (:func:`covering_codes`, which never clears a returning beam's end cell). A return in
+    ``[obstacle_min_m, obstacle_max_m)`` then marks its cell lethal at ``stamp_s``.
     """
     height, width = cost.shape
     count = ranges_m.shape[0]
@@ -88,11 +90,10 @@ def _clear_and_mark(
     end_xy = np.empty((count, 2))
     ends_at_return = np.empty(count, dtype=np.bool_)
     clearing = 0
-    row_low, col_low, row_high, col_high = height, width, -1, -1
     for i in range(count):
         returned_m = ranges_m[i] + RETURN_NUDGE_M
-        clear_end = min(returned_m if hit[i] else no_return_length_m, raytrace_range_m[1])
-        clear_start = min(raytrace_range_m[0], clear_end)
+        clear_end = min(returned_m if hit[i] else no_return_length_m, raytrace_max_m)
+        clear_start = min(raytrace_min_m, clear_end)
         if not clear_end > clear_start:
             continue
         start_xy[clearing, 0] = sensor_x + directions_xy[i, 0] * clear_start
@@ -100,27 +101,18 @@ def _clear_and_mark(
         end_xy[clearing, 0] = sensor_x + directions_xy[i, 0] * clear_end
         end_xy[clearing, 1] = sensor_y + directions_xy[i, 1] * clear_end
         # the return itself ends the clearing ray when it lies within clearing range
-        ends_at_return[clearing] = hit[i] and returned_m <= raytrace_range_m[1]
-        for point in range(2):
-            xy = start_xy if point == 0 else end_xy
-            row, col = cell_of(xy[clearing, 0], xy[clearing, 1], origin_x, origin_y, resolution)
-            row_low, row_high = min(row_low, row), max(row_high, row)
-            col_low, col_high = min(col_low, col), max(col_high, col)
+        ends_at_return[clearing] = hit[i] and returned_m <= raytrace_max_m
         clearing += 1
-    row0, col0 = max(row_low, 0), max(col_low, 0)
-    window_height = min(row_high + 1, height) - row0
-    window_width = min(col_high + 1, width) - col0
-    if clearing and window_height > 0 and window_width > 0:
-        codes = codes_kernel(
-            start_xy[:clearing], end_xy[:clearing], ends_at_return[:clearing],
-            origin_x, origin_y, resolution, row0, col0, window_height, window_width,
-        )  # fmt: skip
-        for row in range(window_height):
-            for col in range(window_width):
-                if codes[row * window_width + col] == FREE_CODE:
-                    cost[row0 + row, col0 + col] = FREE_SPACE
+    codes, row0, col0, window_height, window_width = covering_codes(
+        start_xy[:clearing], end_xy[:clearing], ends_at_return[:clearing],
+        origin_x, origin_y, resolution, height, width,
+    )  # fmt: skip
+    for row in range(window_height):
+        for col in range(window_width):
+            if codes[row * window_width + col] == FREE_CODE:
+                cost[row0 + row, col0 + col] = FREE_SPACE
     for i in range(count):
-        if not (hit[i] and obstacle_range_m[0] <= ranges_m[i] < obstacle_range_m[1]):
+        if not (hit[i] and obstacle_min_m <= ranges_m[i] < obstacle_max_m):
             continue
         returned_m = ranges_m[i] + RETURN_NUDGE_M
         row, col = cell_of(
@@ -301,7 +293,9 @@ class ObstacleLayer:
             rays.ranges_m,
             rays.hit,
             rays.range_max if self.clear_on_no_return else 0.0,
-            np.array([self.raytrace_min_range_m, self.raytrace_max_range_m]),
-            np.array([self.obstacle_min_range_m, self.obstacle_max_range_m]),
+            self.raytrace_min_range_m,
+            self.raytrace_max_range_m,
+            self.obstacle_min_range_m,
+            self.obstacle_max_range_m,
             float(stamp_s),
         )

@@ -10,8 +10,7 @@ import numba
 import numpy as np
 
 from fleetd.core.grid import GridSpec
-from fleetd.core.grid_kernels import cell_of
-from fleetd.core.mapping.raytrace import FREE_CODE, codes_kernel, scan_rays
+from fleetd.core.mapping.raytrace import FREE_CODE, covering_codes, scan_rays
 
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
@@ -37,30 +36,16 @@ def _integrate_rays(
     """Trace one scan's beams and fold their codes into the grid, in the scan's window.
 
     The window is the smallest block holding the sensor's cell and every end cell, clipped to
-    the grid (:meth:`CellWindow.covering`); :func:`codes_kernel` gives each of its cells a
-    code, and coded cells get ``l_free`` (free) or ``l_occ`` (hit), clamped to
-    ``[l_min, l_max]``, and are marked observed. Cells without a code are not touched.
+    the grid; :func:`covering_codes` gives each of its cells a code. Coded cells get
+    ``l_free`` (free) or ``l_occ`` (hit), clamped to ``[l_min, l_max]``, and are marked
+    observed. Cells without a code are not touched.
     """
-    height, width = log_odds.shape
-    count = end_xy.shape[0]
-    row_low, col_low = cell_of(sensor_xy[0], sensor_xy[1], origin_x, origin_y, resolution)
-    row_high, col_high = row_low, col_low
-    for i in range(count):
-        row, col = cell_of(end_xy[i, 0], end_xy[i, 1], origin_x, origin_y, resolution)
-        row_low, row_high = min(row_low, row), max(row_high, row)
-        col_low, col_high = min(col_low, col), max(col_high, col)
-    row0, col0 = max(row_low, 0), max(col_low, 0)
-    window_height = min(row_high + 1, height) - row0
-    window_width = min(col_high + 1, width) - col0
-    if window_height <= 0 or window_width <= 0:
-        return
-    start_xy = np.empty((count, 2))
+    start_xy = np.empty(end_xy.shape)
     start_xy[:, 0] = sensor_xy[0]
     start_xy[:, 1] = sensor_xy[1]
-    codes = codes_kernel(
-        start_xy, end_xy, hit, origin_x, origin_y, resolution, row0, col0,
-        window_height, window_width,
-    )  # fmt: skip
+    codes, row0, col0, window_height, window_width = covering_codes(
+        start_xy, end_xy, hit, origin_x, origin_y, resolution, *log_odds.shape
+    )
     for row in range(window_height):
         for col in range(window_width):
             code = codes[row * window_width + col]

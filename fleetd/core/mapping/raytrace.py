@@ -28,7 +28,7 @@ import numpy as np
 if TYPE_CHECKING:
     from fleetd.core.geometry import Pose2D
     from fleetd.core.grid import GridSpec
-
+from fleetd.core.grid_kernels import cell_of
 
 RETURN_NUDGE_M = 1e-4
 """How far past a measured return its end point is placed, m.
@@ -384,6 +384,39 @@ def codes_kernel(
             if codes[cells[k]] == 0:
                 codes[cells[k]] = FREE_CODE
     return codes
+
+
+@numba.njit(cache=True, nogil=True)
+def covering_codes(
+    start_xy, end_xy, hit, origin_x, origin_y, resolution, grid_height, grid_width
+):  # pragma: no cover - compiled
+    """:func:`codes_kernel` over the window the segments cover, for kernels that use the codes.
+
+    The window is the smallest block holding every start and end cell, clipped to the
+    ``grid_height x grid_width`` grid (:meth:`CellWindow.covering`).
+
+    Returns
+    -------
+    codes : (height * width,) uint8
+        Empty when the window is (no segment, or none inside the grid).
+    row0, col0, height, width : int
+        The window.
+    """
+    row_low, col_low, row_high, col_high = grid_height, grid_width, -1, -1
+    for i in range(end_xy.shape[0]):
+        for xy in (start_xy, end_xy):
+            row, col = cell_of(xy[i, 0], xy[i, 1], origin_x, origin_y, resolution)
+            row_low, row_high = min(row_low, row), max(row_high, row)
+            col_low, col_high = min(col_low, col), max(col_high, col)
+    row0, col0 = max(row_low, 0), max(col_low, 0)
+    height = max(min(row_high + 1, grid_height) - row0, 0)
+    width = max(min(col_high + 1, grid_width) - col0, 0)
+    if height == 0 or width == 0:
+        return np.zeros(0, dtype=np.uint8), row0, col0, 0, 0
+    codes = codes_kernel(
+        start_xy, end_xy, hit, origin_x, origin_y, resolution, row0, col0, height, width
+    )
+    return codes, row0, col0, height, width
 
 
 def _visited_flat(
