@@ -37,7 +37,8 @@ class ExplorationSummary:
     coverage_std : float
         Standard deviation of ``robot_coverage`` (how evenly the work was shared).
     overlap_rate : float
-        ``sum(robot_coverage) - 1``: how much was mapped more than once (Explore-Bench).
+        How much of what the fleet mapped was mapped more than once (Explore-Bench), see
+        :func:`overlap_rate`.
     merge_rotation_error_deg, merge_translation_error_m : list of float or None
         When the merger estimated the map frames: per robot, the error of its estimated frame
         against the true relative start pose (None while not merged); empty otherwise.
@@ -87,6 +88,26 @@ class ExplorationSummary:
     goal_failures: dict[str, int]
 
 
+def overlap_rate(robot_coverage: list[float], coverage: float) -> float:
+    """Share of the fleet's mapped area that was mapped more than once (Explore-Bench).
+
+    ``sum(robot_coverage) / coverage - 1``: 0 when no two robots mapped the same cell, N - 1
+    when all N mapped the same. Measured against what the fleet mapped, not the whole world,
+    it means the same in a run that stopped early; on a complete map (``coverage`` 1) it is
+    ``sum(robot_coverage) - 1``. 0 before anything is mapped.
+
+    Parameters
+    ----------
+    robot_coverage : list of float
+        Fraction of the world's free area each robot's own map covers.
+    coverage : float
+        Fraction the merged map covers, the union of the robots' maps.
+    """
+    if not robot_coverage or coverage <= 0.0:
+        return 0.0
+    return max(sum(robot_coverage) / coverage - 1.0, 0.0)
+
+
 def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
     """Build the summary of a finished (or interrupted) mission."""
     sim_time = mission.backend.time_s
@@ -113,7 +134,7 @@ def summarize(mission: FleetMission, wall_time_s: float) -> ExplorationSummary:
         collisions=mission.backend.collision_count(),
         robot_coverage=[round(value, 6) for value in robot_coverage],
         coverage_std=round(float(np.std(robot_coverage)), 6) if robot_coverage else 0.0,
-        overlap_rate=round(sum(robot_coverage) - 1.0, 6) if robot_coverage else 0.0,
+        overlap_rate=round(overlap_rate(robot_coverage, mission.coverage.latest), 6),
         merge_rotation_error_deg=rotation_errors,
         merge_translation_error_m=translation_errors,
         pose_source=pose_source,
