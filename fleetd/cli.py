@@ -75,6 +75,18 @@ def _add_fleet(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_plugins(parser: argparse.ArgumentParser) -> None:
+    """The flags choosing the plugin of each role (``fleetd plugins`` lists them)."""
+    parser.add_argument(
+        "--strategy", help="exploration strategy plugin (built in: frontier, rrtstar)"
+    )
+    parser.add_argument("--planner", help="planner plugin (built in: astar, ompl)")
+    parser.add_argument("--merger", help="map merger plugin (built in: logodds, overlap)")
+    parser.add_argument(
+        "--allocator", help="allocator plugin (built in: hungarian, greedy, nearest)"
+    )
+
+
 def _add_client(parser: argparse.ArgumentParser) -> None:
     """The flags of the commands that talk to a running daemon."""
     parser.add_argument(
@@ -160,10 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     explore.add_argument("--robots", type=int, help="number of robots (1..16)")
     explore.add_argument("--seed", type=int, help="seed of the world generator and the simulation")
-    explore.add_argument("--strategy", help="exploration strategy plugin")
-    explore.add_argument("--planner", help="planner plugin")
-    explore.add_argument("--merger", help="map merger plugin")
-    explore.add_argument("--allocator", help="allocator plugin")
+    _add_plugins(explore)
     explore.add_argument(
         "--until-coverage", type=float, help="stop at this coverage fraction (0..1)"
     )
@@ -183,9 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="explore until the map is complete before serving (default: serve at once)",
     )
     _add_fleet(serve)
-    serve.add_argument("--allocator", help="allocator plugin (hungarian, greedy)")
-    serve.add_argument("--planner", help="planner plugin")
-    serve.add_argument("--merger", help="map merger plugin")
+    _add_plugins(serve)
     serve.add_argument("--max-sim-time", type=float, help="stop after this many sim seconds")
     _add_common(serve)
 
@@ -206,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="with the terminal UI: simulate as fast as possible, not in real time",
     )
     _add_fleet(run)
+    _add_plugins(run)
     run.add_argument("--socket", help="control socket path (default: run.socket)")
     _add_common(run)
 

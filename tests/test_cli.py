@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from fleetd.cli import build_parser, resolve_config
 from fleetd.core.world.mapio import load_map
 
 
@@ -33,8 +34,28 @@ def test_plugins_lists_every_role_and_marks_the_selection():
     assert {"frontier"} <= names["exploration"]
     assert {"astar"} <= names["planner"]
     assert {"hungarian", "greedy"} <= names["allocator"]
-    selected = [e["name"] for e in listing["planner"] if e["selected"]]
-    assert selected == ["astar"]
+    selected = {
+        role: [e["name"] for e in entries if e["selected"]] for role, entries in listing.items()
+    }
+    assert selected == {
+        "exploration": ["frontier"],
+        "planner": ["astar"],
+        "merger": ["logodds"],
+        "allocator": ["hungarian"],
+        "smoother": ["bspline"],
+    }
+
+
+@pytest.mark.parametrize("command", [["explore"], ["serve", "--tasks", "t.csv"], ["run"]])
+def test_every_fleet_command_chooses_the_plugins_by_flag(command):
+    plugins = ["--strategy", "rrtstar", "--planner", "ompl"]
+    plugins += ["--merger", "overlap", "--allocator", "greedy"]
+    args = build_parser().parse_args([*command, *plugins])
+    config = resolve_config(args)
+    assert config.exploration.strategy == "rrtstar"
+    assert config.planning.planner == "ompl"
+    assert config.merging.merger == "overlap"
+    assert config.allocation.allocator == "greedy"
 
 
 @pytest.mark.parametrize(

@@ -6,25 +6,17 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from fleetd.services.reconfigure import selected_plugins
+
 if TYPE_CHECKING:
     from fleetd.config import FleetConfig
     from fleetd.plugins.manager import PluginManager
-
-_SELECTED_KEYS = {
-    "exploration": ("exploration", "strategy"),
-    "planner": ("planning", "planner"),
-    "merger": ("merging", "merger"),
-    "allocator": ("allocation", "allocator"),
-}
 
 
 def run_plugins(config: FleetConfig, plugins: PluginManager, *, as_json: bool) -> int:
     """Print the plugin listing; the configured choice of each role is marked."""
     listing = plugins.describe()
-    selected = {
-        role: getattr(getattr(config, section), key)
-        for role, (section, key) in _SELECTED_KEYS.items()
-    }
+    selected = selected_plugins(config)
     if as_json:
         payload = {
             role: [
