@@ -351,6 +351,7 @@ def build_exploration(
         static_costmap=static_costmap,
         settings=MissionSettings(
             control_hz=config.sim.control_hz,
+            decision_latency_s=exploration.decision_latency_s,
             until_coverage=exploration.until_coverage,
             max_sim_time_s=config.run.max_sim_time_s,
             return_to_start=exploration.return_to_start and not serve_tasks,

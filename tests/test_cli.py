@@ -93,7 +93,7 @@ def test_explore_json_summary_and_outputs(tmp_path):
         "--world", "maze",
         "--set", "world.size_m=6",
         "--robots", "1",
-        "--seed", "2",
+        "--seed", "0",
         "--max-sim-time", "600",
         "--out", str(out),
         "--json",

@@ -317,6 +317,15 @@ class ExplorationConfig:
     blacklist_max_failures: int = setting(
         3, "failures after which a goal's place is given up for good", min=1, max=1000
     )
+    decision_latency_s: float = setting(
+        0.5,
+        "sim time from the state an exploration decision is taken on to its effect, s: the "
+        "strategy runs in the background while the robots drive, and runs stay reproducible "
+        "whatever the machine's speed; 0: each decision is taken and applied within one control "
+        "period, holding the fleet meanwhile",
+        min=0.0,
+        max=10.0,
+    )
     return_to_start: bool = setting(False, "send robots back to their start when exploration ends")
     until_coverage: float = setting(
         1.0, "stop exploring once this fraction of reachable free space is mapped", min=0.0, max=1.0

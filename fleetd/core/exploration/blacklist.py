@@ -47,6 +47,11 @@ class GoalBlacklist:
                 return
         self._entries.append(_Entry(x, y, self._expiry(now_s, 1), 1))
 
+    def snapshot(self) -> GoalBlacklist:
+        """A copy that later failures do not change (for a decision taken in the background)."""
+        entries = [_Entry(e.x, e.y, e.expires_s, e.failures) for e in self._entries]
+        return GoalBlacklist(self.radius_m, self.ttl_s, self.max_failures, entries)
+
     def _expiry(self, now_s: float, failures: int) -> float:
         return math.inf if failures >= self.max_failures else now_s + self.ttl_s
 

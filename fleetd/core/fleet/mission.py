@@ -18,6 +18,7 @@ import numpy as np
 
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.exploration.protocol import ExplorationDecision, ExplorationView, RobotSnapshot
+from fleetd.core.fleet.deferred_decisions import DeferredDecisions
 from fleetd.core.fleet.manual import ManualControl
 from fleetd.core.fleet.solo import SoloExploration
 from fleetd.core.fleet.task_driving import TaskBoard
@@ -71,6 +72,10 @@ class MissionSettings:
         Merge maps and hand the merged map to the costmaps this often, s.
     decision_period_s : float
         Re-run the strategy this often even when no robot is idle, s.
+    decision_latency_s : float
+        Sim time from the state a decision is taken on to its effect, s: the strategy runs in
+        the background meanwhile (:mod:`~fleetd.core.fleet.deferred_decisions`); 0 takes and
+        applies each decision within its control period.
     coverage_period_s : float
         Sample coverage this often, s.
     until_coverage : float
@@ -92,6 +97,7 @@ class MissionSettings:
     control_hz: float = 10.0
     map_update_period_s: float = 1.0
     decision_period_s: float = 2.0
+    decision_latency_s: float = 0.0
     coverage_period_s: float = 1.0
     until_coverage: float = 1.0
     max_sim_time_s: float = 1800.0
@@ -188,6 +194,8 @@ class FleetMission:
         self._last_decision_s = -1e9
         self._last_coverage_s = -1e9
         self._shared_complete = False
+        self.decisions = DeferredDecisions(self.settings.decision_latency_s)
+        """Exploration decisions taken and not yet applied."""
         self.traffic = TrafficManager()
         self.manual = ManualControl()
         self.exploration_paused = False
@@ -232,6 +240,7 @@ class FleetMission:
                 self._decide_when_due(now)
             elif self.phase is MissionPhase.SERVING:
                 self._decide_solo_when_due(now)  # to be placed, a robot must map what others did
+                self._apply_due_decisions(now)
         for bot in self.manual.expired(now):
             wait = self.manual.release_after_s
             logger.info("%s: no teleop command for %.0f s: back to autonomy", bot, wait)
@@ -277,8 +286,13 @@ class FleetMission:
         raise ValueError(f"no robot named {bot!r}; robots: {[a.name for a in self.agents]}")
 
     def schedule_decision(self) -> None:
-        """Run the exploration strategy at the next control period."""
+        """Run the exploration strategy at the next control period (or, while a decision is
+        in flight, once it has taken effect)."""
         self._last_decision_s = -1e9
+
+    def discard_decisions(self) -> None:
+        """Drop the decisions in flight (exploration paused, or the strategy replaced)."""
+        self.decisions.discard()
 
     def schedule_map_update(self) -> None:
         """Merge the maps at the next control period."""
@@ -377,18 +391,17 @@ class FleetMission:
         )
 
     def _decide_when_due(self, now: float) -> None:
-        merged = [
-            agent
-            for agent in self.agents
-            if agent.solo is None
-            and agent.name not in self.tasks.active
-            and agent.name not in self.tasks.disabled
-            and agent.name not in self.manual
-        ]
+        merged = list(self._exploring_merged().values())
         idle = any(self.goals[a.name] is None for a in merged)
-        if merged and self._decision_due(now, self._last_decision_s, idle):
+        shared = DeferredDecisions.SHARED
+        if (
+            merged
+            and not self.decisions.in_flight(shared)
+            and self._decision_due(now, self._last_decision_s, idle)
+        ):
             self._decide_shared(now, merged)
         self._decide_solo_when_due(now)
+        self._apply_due_decisions(now)
         solo_done = all(agent.solo is None or agent.solo.complete for agent in self.agents)
         busy = any(goal is not None for goal in self.goals.values())
         if self._shared_complete and solo_done and not busy:
@@ -398,7 +411,9 @@ class FleetMission:
         """Robots not merged yet explore their own maps, in every phase that decides."""
         for agent in self.agents:
             solo = agent.solo
-            if solo is None or agent.name in self.tasks.disabled or agent.name in self.manual:
+            if solo is None or not self._autonomous(agent):
+                continue
+            if self.decisions.in_flight(agent.name):
                 continue
             if self._decision_due(now, solo.last_decision_s, self.goals[agent.name] is None):
                 self._decide_solo(now, agent, solo)
@@ -419,13 +434,10 @@ class FleetMission:
             costmap=costmap,
             robots=robots,
             allocator=self.allocator,
-            blacklist=self.blacklist,
+            blacklist=self.blacklist.snapshot(),
             sensor_range_m=self.settings.sensor_range_m,
         )
-        decision = self._apply(view, {a.name: a for a in agents}, now)
-        if decision.candidate_points is not None:
-            self.frontier_points = decision.candidate_points
-        self._shared_complete = decision.complete
+        self.decisions.submit(DeferredDecisions.SHARED, self.strategy, view)
 
     def _decide_solo(self, now: float, agent: RobotAgent, solo: SoloExploration) -> None:
         solo.last_decision_s = now
@@ -444,34 +456,68 @@ class FleetMission:
             costmap=costmap,
             robots=(RobotSnapshot(agent.name, agent.map_pose, goal, goal is None),),
             allocator=self.allocator,
-            blacklist=solo.blacklist,
+            blacklist=solo.blacklist.snapshot(),
             sensor_range_m=self.settings.sensor_range_m,
         )
-        solo.complete = self._apply(view, {agent.name: agent}, now).complete
+        self.decisions.submit(agent.name, self.strategy, view)
+
+    def _apply_due_decisions(self, now: float) -> None:
+        """Put into effect the decisions whose time has come."""
+        for due in self.decisions.due(now):
+            decision = due.decision
+            self.stats.decisions += 1
+            if due.key == DeferredDecisions.SHARED:
+                self._apply(decision, self._exploring_merged(), now)
+                if decision.candidate_points is not None:
+                    self.frontier_points = decision.candidate_points
+                self._shared_complete = decision.complete
+                continue
+            agent = self.agent(due.key)
+            if agent.solo is None:
+                continue  # merged since: the shared decisions have it now
+            self._apply(decision, {agent.name: agent} if self._autonomous(agent) else {}, now)
+            agent.solo.complete = decision.complete
+
+    def _exploring_merged(self) -> dict[str, RobotAgent]:
+        """The robots on the merged map that exploration decides for now."""
+        return {
+            agent.name: agent
+            for agent in self.agents
+            if agent.solo is None
+            and agent.name not in self.tasks.active
+            and self._autonomous(agent)
+        }
+
+    def _autonomous(self, agent: RobotAgent) -> bool:
+        """Neither teleoperated nor out of service (a robot not merged yet, which cannot take
+        tasks, explores its own map whenever it is autonomous)."""
+        return agent.name not in self.tasks.disabled and agent.name not in self.manual
 
     def _apply(
-        self, view: ExplorationView, agents: dict[str, RobotAgent], now: float
-    ) -> ExplorationDecision:
-        """Run the strategy on a view and start or cancel the robots' goals."""
-        self.stats.decisions += 1
-        decision = self.strategy.decide(view)
+        self, decision: ExplorationDecision, agents: dict[str, RobotAgent], now: float
+    ) -> None:
+        """Start or cancel the goals of ``agents`` as a decision says (robots a decision names
+        that are not in ``agents`` took other work since it was asked for)."""
         for name, goal in decision.goals.items():
-            if self.traffic.is_yielding(name):
+            agent = agents.get(name)
+            if agent is None or self.traffic.is_yielding(name):
                 continue
-            agent = agents[name]
             self._drop_goal(name)
             agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)
             self.goals[name] = goal
             self.stats.goals_assigned += 1
         for name in decision.idle:
+            agent = agents.get(name)
+            if agent is None:
+                continue
             if self.goals.get(name) is not None and not self.traffic.is_yielding(name):
-                agents[name].navigator.cancel(now, "no frontier left for this robot")
-                agents[name].navigator.status = NavStatus.IDLE
+                agent.navigator.cancel(now, "no frontier left for this robot")
+                agent.navigator.status = NavStatus.IDLE
                 self._drop_goal(name)
-        return decision
 
     def _finish_exploration(self, now: float) -> None:
         self.exploration_complete = True
+        self.discard_decisions()
         logger.info("exploration complete at sim time %.1f s", now)
         if self.settings.serve_tasks:
             self.phase = MissionPhase.SERVING
