@@ -13,36 +13,7 @@ from fleetd.core.geometry import Pose2D
 from fleetd.core.grid import GridSpec
 from plugins_builtin.frontier import FrontierStrategy
 from plugins_builtin.hungarian import HungarianAllocator
-
-SPEC = GridSpec(0.05, 0.0, 0.0, 200, 60)  # 10 m x 3 m corridor
-
-
-def corridor(known_from: int, known_to: int) -> np.ndarray:
-    """Known free between two columns, unknown beyond both ends (walled at the grid edge)."""
-    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
-    occupancy[:, known_from:known_to] = 0
-    occupancy[:3, known_from:known_to] = 100
-    occupancy[-3:, known_from:known_to] = 100
-    occupancy[:, [0, -1]] = np.where(occupancy[:, [0, -1]] == 0, 100, occupancy[:, [0, -1]])
-    return occupancy
-
-
-def view_of(occupancy, robots, now=0.0, blacklist=None) -> ExplorationView:
-    cost = np.where(occupancy < 0, NO_INFORMATION, FREE_SPACE).astype(np.uint8)
-    cost[occupancy >= 65] = LETHAL_OBSTACLE
-    return ExplorationView(
-        now_s=now,
-        occupancy=occupancy,
-        spec=SPEC,
-        costmap=Costmap(cost, SPEC),
-        robots=tuple(robots),
-        allocator=HungarianAllocator({}),
-        blacklist=blacklist or GoalBlacklist(),
-    )
-
-
-def idle(name, x, y=1.5):
-    return RobotSnapshot(name, Pose2D(x, y, 0.0), None, needs_goal=True)
+from tests.support.exploration_views import SPEC, corridor, idle, view_of
 
 
 def test_two_robots_take_the_two_ends_of_the_corridor():

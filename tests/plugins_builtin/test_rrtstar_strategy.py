@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import ndimage
 
 from fleetd.core.costmap.values import (
     FREE_SPACE,
@@ -16,53 +15,24 @@ from fleetd.core.costmap.values import (
 )
 from fleetd.core.exploration.blacklist import GoalBlacklist
 from fleetd.core.exploration.occupancy import known_free
-from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
+from fleetd.core.exploration.protocol import RobotSnapshot
 from fleetd.core.exploration.state_validity import GridValidity
 from fleetd.core.exploration.tree_frontiers import cluster_candidates, edge_frontier_points
 from fleetd.core.geometry import Pose2D
-from fleetd.core.grid import GridSpec
-from plugins_builtin.hungarian import HungarianAllocator
 from plugins_builtin.rrtstar import ExplorationTree, RrtStarStrategy
+from tests.support.exploration_views import SPEC, costmap_of, idle, view_of
 
-SPEC = GridSpec(0.05, 0.0, 0.0, 200, 60)  # 10 m x 3 m corridor
 # iteration-bound growth: the wall-time cap never binds, so runs are repeatable
 EXACT = {"budget_ms": 60_000, "iterations": 600}
 
 
 def corridor(known_from: int, known_to: int) -> np.ndarray:
-    """Known free between two columns, unknown beyond both ends (walled at the grid edge)."""
+    """Known free between two columns, unknown beyond both ends (open at the grid edge)."""
     occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
     occupancy[:, known_from:known_to] = 0
     occupancy[:3, known_from:known_to] = 100
     occupancy[-3:, known_from:known_to] = 100
     return occupancy
-
-
-def costmap_of(occupancy: np.ndarray, inflate: int = 0) -> Costmap:
-    """Lethal on occupied cells, inscribed ``inflate`` cells around them, unknown elsewhere."""
-    cost = np.where(occupancy < 0, NO_INFORMATION, FREE_SPACE).astype(np.uint8)
-    occupied = occupancy >= 65
-    if inflate:
-        near = ndimage.binary_dilation(occupied, iterations=inflate)
-        cost[near & ~occupied & (occupancy >= 0)] = INSCRIBED_INFLATED_OBSTACLE
-    cost[occupied] = LETHAL_OBSTACLE
-    return Costmap(cost, SPEC)
-
-
-def view_of(occupancy, robots, now=0.0, blacklist=None, inflate=0) -> ExplorationView:
-    return ExplorationView(
-        now_s=now,
-        occupancy=occupancy,
-        spec=SPEC,
-        costmap=costmap_of(occupancy, inflate),
-        robots=tuple(robots),
-        allocator=HungarianAllocator({}),
-        blacklist=blacklist or GoalBlacklist(),
-    )
-
-
-def idle(name, x, y=1.5):
-    return RobotSnapshot(name, Pose2D(x, y, 0.0), None, needs_goal=True)
 
 
 def test_candidates_are_found_at_both_ends_of_a_corridor():

@@ -11,38 +11,19 @@ import pytest
 
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
-from fleetd.core.costmap.values import FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap
 from fleetd.core.exploration.blacklist import GoalBlacklist
-from fleetd.core.exploration.protocol import ExplorationView, RobotSnapshot
+from fleetd.core.exploration.protocol import ExplorationView
 from fleetd.core.fleet.deferred_decisions import DeferredDecisions
 from fleetd.core.fleet.operator import FleetOperator
-from fleetd.core.geometry import Pose2D
-from fleetd.core.grid import GridSpec
 from fleetd.core.metrics.summary import summarize
 from fleetd.plugins.manager import PluginManager
 from plugins_builtin.frontier import FrontierStrategy
-from plugins_builtin.hungarian import HungarianAllocator
-
-SPEC = GridSpec(0.05, 0.0, 0.0, 200, 60)  # 10 m x 3 m corridor
+from tests.support.exploration_views import corridor, idle, view_of
 
 
 def corridor_view(now_s: float) -> ExplorationView:
     """Known free from x = 3 m to 7 m, unknown beyond both ends; one idle robot at x = 3.5 m."""
-    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
-    occupancy[:, 60:140] = 0
-    occupancy[:3, 60:140] = 100
-    occupancy[-3:, 60:140] = 100
-    cost = np.where(occupancy < 0, NO_INFORMATION, FREE_SPACE).astype(np.uint8)
-    cost[occupancy >= 65] = LETHAL_OBSTACLE
-    return ExplorationView(
-        now_s=now_s,
-        occupancy=occupancy,
-        spec=SPEC,
-        costmap=Costmap(cost, SPEC),
-        robots=(RobotSnapshot("a", Pose2D(3.5, 1.5, 0.0), None, needs_goal=True),),
-        allocator=HungarianAllocator({}),
-        blacklist=GoalBlacklist(),
-    )
+    return view_of(corridor(60, 140), [idle("a", 3.5)], now=now_s)
 
 
 class RecordingStrategy(FrontierStrategy):
@@ -156,13 +137,13 @@ def plugins() -> PluginManager:
     return manager
 
 
-def _config(latency_s: float, robots: int = 2) -> FleetConfig:
+def _config(latency_s: float) -> FleetConfig:
     return FleetConfig().with_overrides(
         {
             "world.name": "office",
             "world.size_m": 12.0,
             "world.seed": 5,
-            "robots.count": robots,
+            "robots.count": 2,
             "robots.start_mode": "close",
             "run.max_sim_time_s": 40.0,
             "exploration.decision_latency_s": latency_s,
@@ -170,14 +151,19 @@ def _config(latency_s: float, robots: int = 2) -> FleetConfig:
     )
 
 
+def _step_until_the_first_decision_is_asked_for(mission) -> float:
+    """Step the mission until its first shared decision is in flight; the sim time then."""
+    while not mission.decisions.in_flight(DeferredDecisions.SHARED):
+        mission.step()
+    return mission.backend.time_s
+
+
 @pytest.mark.slow
 def test_goals_take_effect_latency_after_the_state_they_were_chosen_on(plugins):
     setup = build_exploration(_config(0.5), plugins)
     mission = setup.mission
     try:
-        while not mission.decisions.in_flight(DeferredDecisions.SHARED):
-            mission.step()
-        asked_s = mission.backend.time_s
+        asked_s = _step_until_the_first_decision_is_asked_for(mission)
         assert all(goal is None for goal in mission.goals.values())
         while mission.backend.time_s < asked_s + 0.5 - 1e-6:
             assert all(goal is None for goal in mission.goals.values())
@@ -230,8 +216,7 @@ def test_pausing_drops_the_decision_in_flight(plugins):
     setup = build_exploration(_config(0.5), plugins)
     mission = setup.mission
     try:
-        while not mission.decisions.in_flight(DeferredDecisions.SHARED):
-            mission.step()
+        _step_until_the_first_decision_is_asked_for(mission)
         FleetOperator(mission).pause_exploration()
         mission.run_for(2.0)
         assert all(goal is None for goal in mission.goals.values())
