@@ -467,7 +467,7 @@ class FleetMission:
             decision = due.decision
             self.stats.decisions += 1
             if due.key == DeferredDecisions.SHARED:
-                self._apply(decision, self._exploring_merged(), now)
+                self._apply(decision, self._exploring_merged(), self.blacklist, now)
                 if decision.candidate_points is not None:
                     self.frontier_points = decision.candidate_points
                 self._shared_complete = decision.complete
@@ -475,7 +475,8 @@ class FleetMission:
             agent = self.agent(due.key)
             if agent.solo is None:
                 continue  # merged since: the shared decisions have it now
-            self._apply(decision, {agent.name: agent} if self._autonomous(agent) else {}, now)
+            exploring = {agent.name: agent} if self._autonomous(agent) else {}
+            self._apply(decision, exploring, agent.solo.blacklist, now)
             agent.solo.complete = decision.complete
 
     def _exploring_merged(self) -> dict[str, RobotAgent]:
@@ -494,13 +495,22 @@ class FleetMission:
         return agent.name not in self.tasks.disabled and agent.name not in self.manual
 
     def _apply(
-        self, decision: ExplorationDecision, agents: dict[str, RobotAgent], now: float
+        self,
+        decision: ExplorationDecision,
+        agents: dict[str, RobotAgent],
+        blacklist: GoalBlacklist,
+        now: float,
     ) -> None:
-        """Start or cancel the goals of ``agents`` as a decision says (robots a decision names
-        that are not in ``agents`` took other work since it was asked for)."""
+        """Start or cancel the goals of ``agents`` as a decision says.
+
+        Robots a decision names that are not in ``agents`` took other work since it was asked
+        for. A goal that failed since (``blacklist`` has it now) is not tried again at once.
+        """
         for name, goal in decision.goals.items():
             agent = agents.get(name)
             if agent is None or self.traffic.is_yielding(name):
+                continue
+            if blacklist.blocked(np.array([(goal.x, goal.y)]), now)[0]:
                 continue
             self._drop_goal(name)
             agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)

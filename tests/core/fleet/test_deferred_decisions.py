@@ -223,3 +223,20 @@ def test_pausing_drops_the_decision_in_flight(plugins):
         assert mission.stats.decisions == 0
     finally:
         setup.close()
+
+
+@pytest.mark.slow
+def test_a_goal_that_failed_while_the_decision_was_in_flight_is_not_started(plugins):
+    setup = build_exploration(_config(0.5), plugins)
+    mission = setup.mission
+    try:
+        asked_s = _step_until_the_first_decision_is_asked_for(mission)
+        # every place fails meanwhile (blacklist disks 0.5 m apart cover the world)
+        for x in np.arange(-7.0, 7.0, 0.5):
+            for y in np.arange(-7.0, 7.0, 0.5):
+                mission.blacklist.add(float(x), float(y), asked_s)
+        mission.run_for(0.5)
+        assert mission.stats.decisions == 1
+        assert all(goal is None for goal in mission.goals.values())
+    finally:
+        setup.close()
