@@ -151,28 +151,30 @@ def _config(latency_s: float) -> FleetConfig:
     )
 
 
-def _step_until_the_first_decision_is_asked_for(mission) -> float:
-    """Step the mission until its first shared decision is in flight; the sim time then."""
-    while not mission.decisions.in_flight(DeferredDecisions.SHARED):
-        mission.step()
-    return mission.backend.time_s
-
-
-@pytest.mark.slow
-def test_goals_take_effect_latency_after_the_state_they_were_chosen_on(plugins):
+@pytest.fixture
+def asked(plugins):
+    """A mission (latency 0.5 s) stepped until its first shared decision is in flight, and the
+    sim time it was asked for."""
     setup = build_exploration(_config(0.5), plugins)
     mission = setup.mission
     try:
-        asked_s = _step_until_the_first_decision_is_asked_for(mission)
-        assert all(goal is None for goal in mission.goals.values())
-        while mission.backend.time_s < asked_s + 0.5 - 1e-6:
-            assert all(goal is None for goal in mission.goals.values())
+        while not mission.decisions.in_flight(DeferredDecisions.SHARED):
             mission.step()
-        assert mission.backend.time_s == pytest.approx(asked_s + 0.5)
-        assert all(goal is not None for goal in mission.goals.values())
-        assert mission.stats.decisions == 1
+        yield mission, mission.backend.time_s
     finally:
         setup.close()
+
+
+@pytest.mark.slow
+def test_goals_take_effect_latency_after_the_state_they_were_chosen_on(asked):
+    mission, asked_s = asked
+    assert all(goal is None for goal in mission.goals.values())
+    while mission.backend.time_s < asked_s + 0.5 - 1e-6:
+        assert all(goal is None for goal in mission.goals.values())
+        mission.step()
+    assert mission.backend.time_s == pytest.approx(asked_s + 0.5)
+    assert all(goal is not None for goal in mission.goals.values())
+    assert mission.stats.decisions == 1
 
 
 class LateStrategy:
@@ -212,31 +214,21 @@ def test_a_slow_machine_explores_exactly_as_a_fast_one(plugins):
 
 
 @pytest.mark.slow
-def test_pausing_drops_the_decision_in_flight(plugins):
-    setup = build_exploration(_config(0.5), plugins)
-    mission = setup.mission
-    try:
-        _step_until_the_first_decision_is_asked_for(mission)
-        FleetOperator(mission).pause_exploration()
-        mission.run_for(2.0)
-        assert all(goal is None for goal in mission.goals.values())
-        assert mission.stats.decisions == 0
-    finally:
-        setup.close()
+def test_pausing_drops_the_decision_in_flight(asked):
+    mission, _ = asked
+    FleetOperator(mission).pause_exploration()
+    mission.run_for(2.0)
+    assert all(goal is None for goal in mission.goals.values())
+    assert mission.stats.decisions == 0
 
 
 @pytest.mark.slow
-def test_a_goal_that_failed_while_the_decision_was_in_flight_is_not_started(plugins):
-    setup = build_exploration(_config(0.5), plugins)
-    mission = setup.mission
-    try:
-        asked_s = _step_until_the_first_decision_is_asked_for(mission)
-        # every place fails meanwhile (blacklist disks 0.5 m apart cover the world)
-        for x in np.arange(-7.0, 7.0, 0.5):
-            for y in np.arange(-7.0, 7.0, 0.5):
-                mission.blacklist.add(float(x), float(y), asked_s)
-        mission.run_for(0.5)
-        assert mission.stats.decisions == 1
-        assert all(goal is None for goal in mission.goals.values())
-    finally:
-        setup.close()
+def test_a_goal_that_failed_while_the_decision_was_in_flight_is_not_started(asked):
+    mission, asked_s = asked
+    # every place fails meanwhile (blacklist disks 0.5 m apart cover the world)
+    for x in np.arange(-7.0, 7.0, 0.5):
+        for y in np.arange(-7.0, 7.0, 0.5):
+            mission.blacklist.add(float(x), float(y), asked_s)
+    mission.run_for(0.5)
+    assert mission.stats.decisions == 1
+    assert all(goal is None for goal in mission.goals.values())
