@@ -290,10 +290,6 @@ class FleetMission:
         in flight, once it has taken effect)."""
         self._last_decision_s = -1e9
 
-    def discard_decisions(self) -> None:
-        """Drop the decisions in flight (exploration paused, or the strategy replaced)."""
-        self.decisions.discard()
-
     def schedule_map_update(self) -> None:
         """Merge the maps at the next control period."""
         self._last_map_update_s = -1e9
@@ -506,11 +502,11 @@ class FleetMission:
         Robots a decision names that are not in ``agents`` took other work since it was asked
         for. A goal that failed since (``blacklist`` has it now) is not tried again at once.
         """
-        for name, goal in decision.goals.items():
+        goals_xy = np.array([(goal.x, goal.y) for goal in decision.goals.values()])
+        failed = blacklist.blocked(goals_xy, now)
+        for (name, goal), failed_since in zip(decision.goals.items(), failed, strict=True):
             agent = agents.get(name)
-            if agent is None or self.traffic.is_yielding(name):
-                continue
-            if blacklist.blocked(np.array([(goal.x, goal.y)]), now)[0]:
+            if agent is None or failed_since or self.traffic.is_yielding(name):
                 continue
             self._drop_goal(name)
             agent.navigator.start(goal, now, agent.working_pose, _FRONTIER_GOAL)
@@ -527,7 +523,7 @@ class FleetMission:
 
     def _finish_exploration(self, now: float) -> None:
         self.exploration_complete = True
-        self.discard_decisions()
+        self.decisions.discard()
         logger.info("exploration complete at sim time %.1f s", now)
         if self.settings.serve_tasks:
             self.phase = MissionPhase.SERVING

@@ -80,7 +80,7 @@ class FleetOperator:
         if mission.exploration_paused:
             return
         mission.exploration_paused = True
-        mission.discard_decisions()
+        mission.decisions.discard()
         now = mission.backend.time_s
         for agent in mission.agents:
             name = agent.name
@@ -122,7 +122,7 @@ class FleetOperator:
         mission = self.mission
         if strategy is not None:
             mission.strategy = strategy
-            mission.discard_decisions()  # the old strategy's
+            mission.decisions.discard()  # the old strategy's
             mission.schedule_decision()
         if merger is not None:
             mission.merger = merger
