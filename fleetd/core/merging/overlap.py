@@ -19,6 +19,7 @@ from fleetd.core.merging.overlap_score import (
     build_level,
     cell_centres,
     crop_to_known,
+    value_grids,
     without_isolated_cells,
 )
 from fleetd.core.merging.overlap_search import Candidate, coarse_search, distinct, local_search
@@ -198,19 +199,28 @@ class _Pyramid:
 
     reference: dict[int, Level]
     moving: dict[int, Level]
-    moving_points: dict[int, tuple[np.ndarray, np.ndarray]]
+    moving_points: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    """Per factor: occupied cell centres, their face directions, sure-free cell centres."""
     pivot_xy: np.ndarray
     scoring: ScoringMaps
 
     @classmethod
     def build(
-        cls, reference: GridMasks, moving: GridMasks, factors: Sequence[int], max_free: int
+        cls,
+        reference: GridMasks,
+        moving: GridMasks,
+        factors: Sequence[int],
+        max_free: int,
+        fft_factor: int | None = None,
     ) -> _Pyramid:
-        ref_levels = {f: build_level(reference, f) for f in factors}
-        mov_levels = {f: build_level(moving, f) for f in factors}
+        """Levels at ``factors``; the one at ``fft_factor`` only feeds the FFT search, which
+        does not read wall faces, so it is built without them."""
+        ref_levels = {f: build_level(reference, f, faces=f != fft_factor) for f in factors}
+        mov_levels = {f: build_level(moving, f, faces=f != fft_factor) for f in factors}
         points = {
             f: (
                 cell_centres(level.occupied, level.spec),
+                level.face_angle[level.occupied],
                 cell_centres(level.free_sure, level.spec, max_free),
             )
             for f, level in mov_levels.items()
@@ -237,13 +247,22 @@ class _Pyramid:
         stays), so duplicates of a peak are refined once.
         """
         frames, scored = list(seeds), 0
+        # one set of value grids per level, padded for the widest stage on it
+        pads: dict[int, int] = {}
+        for factor, _, radius in stages:
+            pads[factor] = max(pads.get(factor, 0), 2 * radius + 1)
+        values = {
+            factor: value_grids(self.reference[factor], options.free_weight, options.penalty, pad)
+            for factor, pad in pads.items()
+        }
         for factor, step_deg, radius in stages:
-            occupied_xy, free_xy = self.moving_points[factor]
+            occupied_xy, face_angle, free_xy = self.moving_points[factor]
             refined = []
             for frame in frames:
                 best, count = local_search(
                     self.reference[factor],
                     occupied_xy,
+                    face_angle,
                     free_xy,
                     frame,
                     self.pivot_xy,
@@ -251,6 +270,7 @@ class _Pyramid:
                     radius_cells=radius,
                     free_weight=options.free_weight,
                     penalty=options.penalty,
+                    values=values[factor],
                 )
                 refined.append(best)
                 scored += count
@@ -357,7 +377,9 @@ def estimate_transform(
         return MatchResult(None, 0.0, 0.0, 0, False, 0)
     coarse = _coarse_factor(moving, options.coarse_cells)
     factors = sorted({coarse >> k for k in range(coarse.bit_length())})
-    pyramid = _Pyramid.build(reference, moving, factors, options.max_free_points)
+    # below the coarse level, the local stages start at half its factor
+    fft_factor = coarse if coarse > 1 else None
+    pyramid = _Pyramid.build(reference, moving, factors, options.max_free_points, fft_factor)
     distinct_m = options.distinct_cells * reference.spec.resolution
     peaks, scored = coarse_search(
         pyramid.reference[coarse],

@@ -19,6 +19,16 @@ _NEIGHBOURS = np.ones((3, 3), dtype=bool)
 UNKNOWN, FREE_SURE, FREE_NEAR, OCCUPIED = 0, 1, 2, 3
 """Cell labels of :attr:`Level.labels`."""
 
+FACE_BINS = 8
+"""Directions a wall face can look in, 45 deg apart (bin 0 looks along +x)."""
+ANY_FACE = FACE_BINS
+"""Channel of :attr:`Level.near_face` for an occupied cell whose face direction is unclear."""
+_FACE_WINDOW = np.arange(-2, 3, dtype=np.float32)
+"""Offsets (cells) of the window a face's direction is measured over."""
+_MIN_FACE_PULL = 4.0
+"""Least length of the summed offsets to free cells (cells) that gives a face a direction: a
+straight face with free space beside it has 15, a one-cell wall seen from both sides 0."""
+
 
 @dataclass(frozen=True, slots=True, eq=False)
 class GridMasks:
@@ -155,6 +165,13 @@ class Level:
     labels : (h, w) uint8
         The same classes in one grid: :data:`UNKNOWN`, :data:`FREE_SURE`, :data:`FREE_NEAR`
         (free, within one cell of occupied) or :data:`OCCUPIED`.
+    face_angle : (h, w) float64
+        Direction (rad, in the map frame) in which each occupied cell faces the free space
+        beside it; NaN where it is unclear (free on both sides, no free nearby) and off walls.
+    near_face : (FACE_BINS + 1, h, w) bool
+        Per face bin ``k``: the cells of ``occupied_near`` within one cell of an occupied cell
+        whose face looks within one bin of ``k`` (or has no clear direction). The last channel,
+        :data:`ANY_FACE`, is ``occupied_near`` itself.
     """
 
     factor: int
@@ -164,6 +181,8 @@ class Level:
     occupied_near: np.ndarray
     free_sure: np.ndarray
     labels: np.ndarray
+    face_angle: np.ndarray
+    near_face: np.ndarray
 
     @property
     def known(self) -> np.ndarray:
@@ -171,8 +190,13 @@ class Level:
         return self.occupied | self.free
 
 
-def build_level(masks: GridMasks, factor: int) -> Level:
-    """Downsample ``masks`` by an integer ``factor`` (>= 1) into a :class:`Level`."""
+def build_level(masks: GridMasks, factor: int, *, faces: bool = True) -> Level:
+    """Downsample ``masks`` by an integer ``factor`` (>= 1) into a :class:`Level`.
+
+    ``faces=False`` skips the wall-face directions: every face is unclear (NaN), so
+    :attr:`Level.near_face` is ``occupied_near`` in every channel (the unoriented score), for
+    levels only the FFT search reads.
+    """
     height, width = masks.spec.shape
     rows, cols = math.ceil(height / factor), math.ceil(width / factor)
     if factor == 1:
@@ -193,7 +217,83 @@ def build_level(masks: GridMasks, factor: int) -> Level:
     labels[free_sure] = FREE_SURE
     labels[free & near] = FREE_NEAR
     labels[occupied] = OCCUPIED
-    return Level(factor, spec, occupied, free, near & (occupied | free), free_sure, labels)
+    known = occupied | free
+    if faces:
+        face_angle = face_angles(occupied, free)
+        near_face = faced_near(occupied, face_angle, near & known)
+    else:
+        face_angle = np.full(occupied.shape, np.nan)
+        near_face = np.broadcast_to(near & known, (FACE_BINS + 1, *occupied.shape))
+    return Level(
+        factor, spec, occupied, free, near & known, free_sure, labels, face_angle, near_face
+    )
+
+
+def face_angles(occupied: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Direction in which each occupied cell faces free space, from the free cells around it.
+
+    A lidar sees a wall from one side: two robots on either side of a 3-cell wall map its two
+    faces 3 cells apart, and a shift by the wall's thickness lays one face on the other with
+    no free cell contradicting it (each robot's free space lands on the other's unknown). The
+    direction of a face tells the two apart.
+
+    Parameters
+    ----------
+    occupied, free : (H, W) bool
+
+    Returns
+    -------
+    (H, W) float64
+        ``atan2`` of the sum of the offsets to the free cells within 2 cells (rows are +y,
+        columns +x), rad; NaN off occupied cells and where that sum is shorter than
+        ``_MIN_FACE_PULL`` cells.
+    """
+    free_f = free.astype(np.float32)
+    ones = np.ones(_FACE_WINDOW.size, dtype=np.float32)
+    # the 5 x 5 offset windows are separable: a row of offsets times a column of ones
+    pull_x = ndimage.correlate1d(
+        ndimage.correlate1d(free_f, ones, axis=0, mode="constant"),
+        _FACE_WINDOW,
+        axis=1,
+        mode="constant",
+    )
+    pull_y = ndimage.correlate1d(
+        ndimage.correlate1d(free_f, ones, axis=1, mode="constant"),
+        _FACE_WINDOW,
+        axis=0,
+        mode="constant",
+    )
+    clear = occupied & (np.hypot(pull_x, pull_y) >= _MIN_FACE_PULL)
+    return np.where(clear, np.arctan2(pull_y, pull_x).astype(np.float64), np.nan)
+
+
+def face_channels(angles: np.ndarray) -> np.ndarray:
+    """:attr:`Level.near_face` channel of each face direction (rad): its bin; NaN: ANY_FACE."""
+    bins = np.floor(np.nan_to_num(angles) * (FACE_BINS / (2.0 * math.pi)) + 0.5)
+    return np.where(np.isnan(angles), ANY_FACE, bins.astype(np.int64) % FACE_BINS)
+
+
+def faced_near(occupied: np.ndarray, face_angle: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """The ``(FACE_BINS + 1, H, W)`` :attr:`Level.near_face` stack for one level."""
+    channels = face_channels(face_angle)
+    facing = np.zeros((FACE_BINS, *occupied.shape), dtype=bool)
+    rows, cols = np.nonzero(occupied & (channels != ANY_FACE))
+    facing[channels[rows, cols], rows, cols] = True
+    # a face counts for its own bin and the two next to it
+    facing |= np.roll(facing, 1, axis=0) | np.roll(facing, -1, axis=0)
+    facing |= occupied & (channels == ANY_FACE)
+    stack = np.empty((FACE_BINS + 1, *occupied.shape), dtype=bool)
+    stack[:FACE_BINS] = _dilated_3x3(facing) & near
+    stack[ANY_FACE] = near
+    return stack
+
+
+def _dilated_3x3(masks: np.ndarray) -> np.ndarray:
+    """Each (..., H, W) mask dilated by the 3 x 3 square (zero outside): shifted ORs, about
+    twenty times faster than ``binary_dilation`` on a stack of maps."""
+    padded = np.pad(masks, [(0, 0)] * (masks.ndim - 2) + [(1, 1), (1, 1)])
+    rows = padded[..., :-2, :] | padded[..., 1:-1, :] | padded[..., 2:, :]
+    return rows[..., :-2] | rows[..., 1:-1] | rows[..., 2:]
 
 
 def label_counts(level: Level, points_xy: np.ndarray) -> np.ndarray:
@@ -211,6 +311,16 @@ def label_counts(level: Level, points_xy: np.ndarray) -> np.ndarray:
     counts = np.bincount(labels, minlength=4)
     counts[UNKNOWN] += points_xy.shape[0] - labels.size
     return counts
+
+
+def faced_hits(level: Level, points_xy: np.ndarray, face_angle: np.ndarray) -> int:
+    """How many occupied points (N, 2) m land near an occupied cell of ``level`` that faces
+    their way; ``face_angle`` (N,) rad is their faces' direction in ``level``'s frame (NaN:
+    unclear, any face will do)."""
+    rows, cols = level.spec.world_to_cell(points_xy[:, 0], points_xy[:, 1])
+    inside = level.spec.contains(rows, cols)
+    channels = face_channels(face_angle[inside])
+    return int(level.near_face[channels, rows[inside], cols[inside]].sum())
 
 
 def cell_centres(mask: np.ndarray, spec: GridSpec, max_points: int | None = None) -> np.ndarray:
@@ -244,7 +354,8 @@ class TransformScore:
 
     Occupied cells of either map that land on known cells of the other are the evidence
     (eq. 10 taken both ways): a *hit* lands within one cell of an occupied cell there (the
-    nearest-neighbour resampling tolerance), a *miss* lands on sure free space there.
+    nearest-neighbour resampling tolerance) whose wall faces the same way (within one
+    :data:`FACE_BINS` bin, :func:`face_angles`), a *miss* lands on sure free space there.
 
     Attributes
     ----------
@@ -281,17 +392,21 @@ class ScoringMaps:
     reference: Level
     moving: Level
     reference_occupied_xy: np.ndarray
+    reference_face_angle: np.ndarray
     moving_occupied_xy: np.ndarray
+    moving_face_angle: np.ndarray
     moving_free_xy: np.ndarray
 
     @classmethod
     def prepare(cls, reference: Level, moving: Level) -> ScoringMaps:
-        """Collect the cell centres the normalised score needs."""
+        """Collect the cell centres (and wall-face directions) the normalised score needs."""
         return cls(
             reference,
             moving,
             cell_centres(reference.occupied, reference.spec),
+            reference.face_angle[reference.occupied],
             cell_centres(moving.occupied, moving.spec),
+            moving.face_angle[moving.occupied],
             cell_centres(moving.free, moving.spec),
         )
 
@@ -301,18 +416,24 @@ class ScoringMaps:
         ``penalty`` weighs a miss against a hit; ``power`` is the exponent of the score in
         the evidence.
         """
-        occupied_on_ref = label_counts(self.reference, transform_xy(frame, self.moving_occupied_xy))
+        moving_on_ref_xy = transform_xy(frame, self.moving_occupied_xy)
+        ref_on_moving_xy = transform_xy(frame.inverse(), self.reference_occupied_xy)
+        occupied_on_ref = label_counts(self.reference, moving_on_ref_xy)
         free_on_ref = label_counts(self.reference, transform_xy(frame, self.moving_free_xy))
-        ref_on_moving = label_counts(
-            self.moving, transform_xy(frame.inverse(), self.reference_occupied_xy)
-        )
+        ref_on_moving = label_counts(self.moving, ref_on_moving_xy)
         both = occupied_on_ref + ref_on_moving
         occupied_cells = int(both[FREE_SURE:].sum())
-        hits, misses = int(both[FREE_NEAR:].sum()), int(both[FREE_SURE])
+        misses = int(both[FREE_SURE])
         overlap = int(occupied_on_ref[FREE_SURE:].sum() + free_on_ref[FREE_SURE:].sum())
         if overlap == 0 or occupied_cells == 0:
             return TransformScore(0.0, 0.0, 0.0, 0.0, overlap, occupied_cells)
-        agreeing = int(occupied_on_ref[FREE_NEAR:].sum() + free_on_ref[FREE_SURE:OCCUPIED].sum())
+        moving_hits = faced_hits(
+            self.reference, moving_on_ref_xy, self.moving_face_angle + frame.theta
+        )
+        hits = moving_hits + faced_hits(
+            self.moving, ref_on_moving_xy, self.reference_face_angle - frame.theta
+        )
+        agreeing = moving_hits + int(free_on_ref[FREE_SURE:OCCUPIED].sum())
         score = max(0.0, hits - penalty * misses) / occupied_cells
         return TransformScore(
             score,
@@ -331,10 +452,13 @@ def value_grids(
 
     Returns
     -------
-    occupied_value, free_value : (h + 2 pad, w + 2 pad) float32
-        ``occupied_near - penalty * free_sure`` and ``free_weight * free - penalty * occupied``,
-        zero-padded by ``pad`` cells on every side (unknown cells are worth nothing).
+    occupied_value : (FACE_BINS + 1, h + 2 pad, w + 2 pad) float32
+        Per face channel ``k`` of the moving cell: ``near_face[k] - penalty * free_sure``.
+    free_value : (h + 2 pad, w + 2 pad) float32
+        ``free_weight * free - penalty * occupied``.
+
+    Both are zero-padded by ``pad`` cells on every side (unknown cells are worth nothing).
     """
-    occupied_value = level.occupied_near.astype(np.float32) - penalty * level.free_sure
+    occupied_value = level.near_face.astype(np.float32) - penalty * level.free_sure
     free_value = free_weight * level.free.astype(np.float32) - penalty * level.occupied
-    return np.pad(occupied_value, pad), np.pad(free_value, pad)
+    return np.pad(occupied_value, ((0, 0), (pad, pad), (pad, pad))), np.pad(free_value, pad)

@@ -10,7 +10,7 @@ import numpy as np
 from scipy import fft
 
 from fleetd.core.geometry import Pose2D, wrap_angle
-from fleetd.core.merging.overlap_score import value_grids
+from fleetd.core.merging.overlap_score import face_channels, value_grids
 
 if TYPE_CHECKING:
     from fleetd.core.merging.overlap_score import Level
@@ -248,6 +248,7 @@ def coarse_search(
 def local_search(
     reference: Level,
     moving_occupied_xy: np.ndarray,
+    moving_face_angle: np.ndarray,
     moving_free_xy: np.ndarray,
     frame: Pose2D,
     pivot_xy: np.ndarray,
@@ -256,9 +257,15 @@ def local_search(
     radius_cells: int,
     free_weight: float,
     penalty: float,
+    values: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[Candidate, int]:
-    """Best transform on a local grid around ``frame``, by the raw score of :func:`coarse_search`.
+    """Best transform on a local grid around ``frame``, by a raw agreement score.
 
+    The score sums :func:`~fleetd.core.merging.overlap_score.value_grids` over the moving
+    cells: an occupied cell gains 1 near a reference wall that faces its way and loses
+    ``penalty`` on sure free space, a sure-free cell gains ``free_weight`` on free space and
+    loses ``penalty`` on a wall. With the faces, a shift by a wall's thickness that lays one
+    face of it on the other does not climb.
     Rotations turn about the pivot (its image under ``frame`` stays put); translations step
     whole reference-level cells, so one rounding per rotation serves every translation.
 
@@ -268,6 +275,8 @@ def local_search(
         The reference map at the level searched.
     moving_occupied_xy, moving_free_xy : (N, 2) float64, m
         Moving-map occupied and sure-free cell centres at that level, in the moving frame.
+    moving_face_angle : (N_occupied,) float64, rad
+        Direction each moving occupied cell faces, in the moving frame (NaN: unclear).
     frame : Pose2D
         The transform searched around.
     pivot_xy : (2,) float64, m
@@ -276,6 +285,10 @@ def local_search(
         Rotation offsets tried, rad.
     radius_cells : int
         Translations tried: ``-radius_cells .. radius_cells`` level cells along each axis.
+    values : (occupied_value, free_value), optional
+        :func:`~fleetd.core.merging.overlap_score.value_grids` of ``reference`` with these
+        weights and a pad of at least ``2 * radius_cells + 1``, to share them between
+        searches (built here when omitted).
 
     Returns
     -------
@@ -283,9 +296,14 @@ def local_search(
     scored : int
         Transforms evaluated.
     """
-    pad = 2 * radius_cells + 1
-    occupied_value, free_value = value_grids(reference, free_weight, penalty, pad)
-    padded_height, padded_width = occupied_value.shape
+    if values is None:
+        values = value_grids(reference, free_weight, penalty, 2 * radius_cells + 1)
+    occupied_value, free_value = values
+    padded_height, padded_width = free_value.shape
+    pad = (padded_height - reference.spec.height) // 2
+    if pad < 2 * radius_cells + 1:
+        raise ValueError(f"value grids padded by {pad} cells; radius {radius_cells} needs more")
+    plane = padded_height * padded_width
     occupied_flat, free_flat = occupied_value.ravel(), free_value.ravel()
     steps = np.arange(-radius_cells, radius_cells + 1)
     step_rows, step_cols = (grid.ravel() for grid in np.meshgrid(steps, steps, indexing="ij"))
@@ -306,9 +324,9 @@ def local_search(
         cos_t, sin_t = math.cos(theta), math.sin(theta)
         rotation = np.array([[cos_t, -sin_t], [sin_t, cos_t]])
         t = pivot_image - rotation @ pivot_xy
-        scores = occupied_flat[
-            flat_cells(moving_occupied_xy, rotation, t)[:, None] + step_flat
-        ].sum(axis=0, dtype=np.float64)
+        occupied_cells = flat_cells(moving_occupied_xy, rotation, t)
+        occupied_cells += plane * face_channels(moving_face_angle + theta)
+        scores = occupied_flat[occupied_cells[:, None] + step_flat].sum(axis=0, dtype=np.float64)
         scores += free_flat[flat_cells(moving_free_xy, rotation, t)[:, None] + step_flat].sum(
             axis=0, dtype=np.float64
         )

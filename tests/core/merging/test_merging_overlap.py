@@ -26,6 +26,7 @@ from fleetd.core.merging.overlap_score import (
     GridMasks,
     build_level,
     crop_to_known,
+    face_angles,
     label_counts,
     without_isolated_cells,
 )
@@ -258,3 +259,62 @@ def test_isolated_occupied_cells_are_dropped_and_unknown_margins_cut():
     cropped = crop_to_known(cleaned)
     assert cropped.spec == GridSpec(RES, 1.0 + 3 * RES, 2.0 + 2 * RES, 5, 4)
     assert cropped.known_cells == cleaned.known_cells
+
+
+def _wall_seen_from(side: int) -> GridMasks:
+    """A 3-cell thick wall along y (columns 20-22) seen from the left (side -1) or the right
+    (+1): its near face occupied, the free space on that side, the rest unknown."""
+    spec = GridSpec(RES, 0.0, 0.0, 43, 40)
+    occupied = np.zeros(spec.shape, bool)
+    free = np.zeros(spec.shape, bool)
+    if side < 0:
+        occupied[:, 20], free[:, :20] = True, True
+    else:
+        occupied[:, 22], free[:, 23:] = True, True
+    return GridMasks(occupied, free, spec)
+
+
+def test_wall_faces_look_towards_the_free_space_beside_them():
+    left, right = _wall_seen_from(-1), _wall_seen_from(+1)
+    assert np.allclose(face_angles(left.occupied, left.free)[5:-5, 20], math.pi)
+    assert np.allclose(face_angles(right.occupied, right.free)[5:-5, 22], 0.0)
+    # a one-cell wall with free space on both sides has no clear face
+    both = GridMasks(left.occupied, ~left.occupied, left.spec)
+    assert np.isnan(face_angles(both.occupied, both.free)[5:-5, 20]).all()
+
+
+def test_the_two_faces_of_one_wall_do_not_agree():
+    # Two robots on either side of a wall map its two faces 2 cells apart. Shifted by the
+    # wall's thickness one face lies on the other and no free cell contradicts it (each map's
+    # free space lands on the other's unknown); only the faces' directions tell them apart.
+    left, right = _wall_seen_from(-1), _wall_seen_from(+1)
+    shifted = Pose2D(2 * RES, 0.0, 0.0)
+    # the walls are too small for the overlap thresholds: score with none
+    options = OverlapOptions(min_overlap_cells=1, min_occupied_cells=1)
+    alias = score_transform(right, left, shifted, options=options)
+    assert alias.consistency == 0.0 and alias.score == 0.0
+    # the same face seen by both maps still agrees
+    same = score_transform(left, left, Pose2D(0.0, 0.0, 0.0), options=options)
+    assert same.consistency == 1.0
+    # and so does a face turned with its map: the left map turned by 180 deg about the wall
+    turned = Pose2D(42 * RES + RES, 40 * RES, math.pi)
+    flipped = score_transform(right, left, turned, options=options)
+    assert flipped.consistency > 0.9, flipped
+
+
+def test_a_shift_by_a_wall_thickness_is_not_taken_for_a_match():
+    # recorded in `fleetd explore --robots 8 --merger overlap --seed 9` at 109.5 s: bot7's map
+    # and the fusion of the robots placed before it. bot7 saw the other faces of walls the
+    # fusion holds; the search accepted a transform 0.16 m off (score 0.88, every "hit" a
+    # face laid on the opposite face), and bot7 ended 0.48 m off after the robots placed next
+    # to it. The true transform has too little common wall to be accepted yet.
+    path = Path(__file__).parents[2] / "data" / "merging" / "office_faces_pair.npz"
+    with np.load(path) as data:
+        reference, moving = _recorded_masks(data, "reference"), _recorded_masks(data, "moving")
+        truth = Pose2D(*(float(v) for v in data["true_frame"]))
+        aliased = Pose2D(*(float(v) for v in data["accepted_frame"]))
+    assert score_transform(reference, moving, aliased).consistency < 0.3
+    result = estimate_transform(reference, moving)
+    if result.accepted:
+        rotation, translation = errors(result.frame, truth)
+        assert rotation < 0.5 and translation < 2.0, (rotation, translation)
