@@ -18,9 +18,15 @@ import time
 import pytest
 
 from fleetd.api.client import FleetClient
+from fleetd.api.map_codec import decode_map
 from fleetd.cli import main
 from fleetd.commands.tables import format_status, format_tasks
-from fleetd.core.world.mapio import load_map, read_map_yaml
+from fleetd.core.world.mapio import (
+    SAVED_FREE_THRESH,
+    SAVED_OCCUPIED_THRESH,
+    load_map,
+    read_map_yaml,
+)
 from tests.support.daemon_process import ENV, ROOT, running_daemon
 
 pytestmark = pytest.mark.slow
@@ -44,10 +50,19 @@ def daemon(tmp_path_factory):
     directory = tmp_path_factory.mktemp("fleet")
     with running_daemon(directory, robots=2, settings=["sim.realtime=true"]) as process:
         deadline = time.monotonic() + 60.0
-        while _call(process.socket, "status")["sim_time_s"] < 1.0:  # a first scan: a map
-            assert time.monotonic() < deadline, "the fleet did not start moving"
+        # a map with free and occupied cells as map_saver writes them: a first scan leaves the
+        # free cells at p = 0.4, so the merged map needs the scans of the next map update
+        while not _has_free_and_occupied_cells(_call(process.socket, "map.get")):
+            assert time.monotonic() < deadline, "the fleet did not map free and occupied cells"
             time.sleep(0.2)
         yield process
+
+
+def _has_free_and_occupied_cells(message) -> bool:
+    occupancy, _ = decode_map(message)
+    known = occupancy[occupancy >= 0]
+    free = (known < 100 * SAVED_FREE_THRESH).any()
+    return bool(free and (known > 100 * SAVED_OCCUPIED_THRESH).any())
 
 
 def fleetd(*args):

@@ -159,7 +159,10 @@ async def test_teleop_drives_a_robot_by_hand_until_the_dead_man_and_release(clie
 
 async def test_a_robot_serving_a_task_is_not_taken_over_by_teleop(client):
     pose = (await robot(client, "bot1"))["pose"]
-    task = await client.call("task.submit", x=pose["x"] + 0.6, y=pose["y"], priority=5)
+    # 0.6 m towards the middle of the world: the robot may stand near its edge
+    task = await client.call(
+        "task.submit", x=pose["x"] - math.copysign(0.6, pose["x"]), y=pose["y"], priority=5
+    )
 
     async def active_task():
         listed = await client.call("task.list", status="active")
