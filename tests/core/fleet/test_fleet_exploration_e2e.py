@@ -194,3 +194,32 @@ def test_robots_not_placed_yet_explore_while_the_fleet_serves(plugins):
         assert mission.agent("bot0").path_length_m < 0.5  # no task: the anchor stays put
     finally:
         setup.close()
+
+
+def test_eight_robots_with_unknown_start_poses_merge_every_map_accurately(plugins):
+    """`fleetd explore --robots 8 --merger overlap --seed 7`: every robot's map is placed,
+    the map completed and every placement close to the truth. Before wall faces counted in
+    the overlap score, four robots here were placed on the far faces of walls and ended up to
+    0.50 m and 1.9 deg off."""
+    config = FleetConfig().with_overrides(
+        {
+            "robots.count": 8,
+            "merging.merger": "overlap",
+            "world.seed": 7,
+            "sim.seed": 7,
+            "run.max_sim_time_s": 600.0,
+        },
+        source="test",
+    )
+    setup = build_exploration(config, plugins)
+    try:
+        mission = setup.mission
+        mission.run()
+        summary = summarize(mission, 1.0)
+    finally:
+        setup.close()
+    assert mission.phase is MissionPhase.COMPLETE and summary.coverage >= 0.99
+    assert summary.collisions == 0
+    assert None not in summary.merge_rotation_error_deg
+    assert max(summary.merge_rotation_error_deg) < 1.0, summary.merge_rotation_error_deg
+    assert max(summary.merge_translation_error_m) < 0.25, summary.merge_translation_error_m
