@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from fleetd.api.client import FleetClient
+from fleetd.api.client import FleetClient, RemoteError
 from fleetd.api.map_codec import decode_map
 from fleetd.cli import main
 from fleetd.commands.tables import format_status, format_tasks
@@ -52,13 +52,18 @@ def daemon(tmp_path_factory):
         deadline = time.monotonic() + 60.0
         # a map with free and occupied cells as map_saver writes them: a first scan leaves the
         # free cells at p = 0.4, so the merged map needs the scans of the next map update
-        while not _has_free_and_occupied_cells(_call(process.socket, "map.get")):
+        while not _has_free_and_occupied_cells(process.socket):
             assert time.monotonic() < deadline, "the fleet did not map free and occupied cells"
             time.sleep(0.2)
         yield process
 
 
-def _has_free_and_occupied_cells(message) -> bool:
+def _has_free_and_occupied_cells(path) -> bool:
+    try:
+        message = _call(path, "map.get")
+    except RemoteError as error:  # before the first scan
+        assert "no map yet" in str(error), error
+        return False
     occupancy, _ = decode_map(message)
     known = occupancy[occupancy >= 0]
     free = (known < 100 * SAVED_FREE_THRESH).any()
