@@ -296,31 +296,37 @@ def _dilated_3x3(masks: np.ndarray) -> np.ndarray:
     return rows[..., :-2] | rows[..., 1:-1] | rows[..., 2:]
 
 
-def label_counts(level: Level, points_xy: np.ndarray) -> np.ndarray:
-    """How many of the world points (N, 2) m fall on each label of ``level``.
+def label_counts(
+    level: Level, points_xy: np.ndarray, face_angle: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
+    """How many of the world points (N, 2) m fall on each label of ``level``, and how many of
+    them, as occupied cells, land near an occupied cell of ``level`` that faces their way.
+
+    Parameters
+    ----------
+    level : Level
+    points_xy : (N, 2) float64, m
+    face_angle : (N,) float64, rad, optional
+        Direction the points' faces look in, in ``level``'s frame (NaN: unclear, any face
+        will do). Without it no point counts as a faced hit.
 
     Returns
     -------
-    (4,) int64
+    counts : (4,) int64
         Counts indexed by :data:`UNKNOWN` (including points outside the grid), :data:`FREE_SURE`,
         :data:`FREE_NEAR` and :data:`OCCUPIED`.
+    faced_hits : int
+        Points on :attr:`Level.near_face` of their face's channel.
     """
     rows, cols = level.spec.world_to_cell(points_xy[:, 0], points_xy[:, 1])
     inside = level.spec.contains(rows, cols)
-    labels = level.labels[rows[inside], cols[inside]]
-    counts = np.bincount(labels, minlength=4)
-    counts[UNKNOWN] += points_xy.shape[0] - labels.size
-    return counts
-
-
-def faced_hits(level: Level, points_xy: np.ndarray, face_angle: np.ndarray) -> int:
-    """How many occupied points (N, 2) m land near an occupied cell of ``level`` that faces
-    their way; ``face_angle`` (N,) rad is their faces' direction in ``level``'s frame (NaN:
-    unclear, any face will do)."""
-    rows, cols = level.spec.world_to_cell(points_xy[:, 0], points_xy[:, 1])
-    inside = level.spec.contains(rows, cols)
+    rows, cols = rows[inside], cols[inside]
+    counts = np.bincount(level.labels[rows, cols], minlength=4)
+    counts[UNKNOWN] += points_xy.shape[0] - rows.size
+    if face_angle is None:
+        return counts, 0
     channels = face_channels(face_angle[inside])
-    return int(level.near_face[channels, rows[inside], cols[inside]].sum())
+    return counts, int(level.near_face[channels, rows, cols].sum())
 
 
 def cell_centres(mask: np.ndarray, spec: GridSpec, max_points: int | None = None) -> np.ndarray:
@@ -416,23 +422,23 @@ class ScoringMaps:
         ``penalty`` weighs a miss against a hit; ``power`` is the exponent of the score in
         the evidence.
         """
-        moving_on_ref_xy = transform_xy(frame, self.moving_occupied_xy)
-        ref_on_moving_xy = transform_xy(frame.inverse(), self.reference_occupied_xy)
-        occupied_on_ref = label_counts(self.reference, moving_on_ref_xy)
-        free_on_ref = label_counts(self.reference, transform_xy(frame, self.moving_free_xy))
-        ref_on_moving = label_counts(self.moving, ref_on_moving_xy)
+        occupied_on_ref, moving_hits = label_counts(
+            self.reference,
+            transform_xy(frame, self.moving_occupied_xy),
+            self.moving_face_angle + frame.theta,
+        )
+        free_on_ref, _ = label_counts(self.reference, transform_xy(frame, self.moving_free_xy))
+        ref_on_moving, reference_hits = label_counts(
+            self.moving,
+            transform_xy(frame.inverse(), self.reference_occupied_xy),
+            self.reference_face_angle - frame.theta,
+        )
         both = occupied_on_ref + ref_on_moving
         occupied_cells = int(both[FREE_SURE:].sum())
-        misses = int(both[FREE_SURE])
+        hits, misses = moving_hits + reference_hits, int(both[FREE_SURE])
         overlap = int(occupied_on_ref[FREE_SURE:].sum() + free_on_ref[FREE_SURE:].sum())
         if overlap == 0 or occupied_cells == 0:
             return TransformScore(0.0, 0.0, 0.0, 0.0, overlap, occupied_cells)
-        moving_hits = faced_hits(
-            self.reference, moving_on_ref_xy, self.moving_face_angle + frame.theta
-        )
-        hits = moving_hits + faced_hits(
-            self.moving, ref_on_moving_xy, self.reference_face_angle - frame.theta
-        )
         agreeing = moving_hits + int(free_on_ref[FREE_SURE:OCCUPIED].sum())
         score = max(0.0, hits - penalty * misses) / occupied_cells
         return TransformScore(

@@ -243,7 +243,8 @@ def test_levels_ignore_single_noise_cells_and_label_the_tolerance_bands():
     full = build_level(GridMasks(occupied, free, spec), 1)
     assert full.labels[7, 0] == FREE_SURE and full.labels[4, 6] == OCCUPIED
     points = np.array([[6.5 * RES, 4.5 * RES], [0.5 * RES, 7.5 * RES], [-1.0, 0.0]])
-    assert label_counts(full, points).tolist() == [1, 1, 0, 1]
+    counts, faced = label_counts(full, points)
+    assert counts.tolist() == [1, 1, 0, 1] and faced == 0
     assert UNKNOWN == 0
 
 
