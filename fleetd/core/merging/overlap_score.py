@@ -211,7 +211,7 @@ def build_level(masks: GridMasks, factor: int, *, faces: bool = True) -> Level:
     spec = GridSpec(
         masks.spec.resolution * factor, masks.spec.origin_x, masks.spec.origin_y, cols, rows
     )
-    near = ndimage.binary_dilation(occupied, structure=_NEIGHBOURS)
+    near = _dilated_3x3(occupied)
     free_sure = free & ~near
     labels = np.full(occupied.shape, UNKNOWN, dtype=np.uint8)
     labels[free_sure] = FREE_SURE
