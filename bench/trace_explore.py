@@ -7,12 +7,12 @@ Run from the repository root::
                                   [--set plugins.frontier.gain_weight=0.4 ...] [--out trace]
 
 The run is ``bench_explore.py``'s (the real pipeline, close starts, ``world.seed = sim.seed``).
-Every ``--every`` sim seconds it records the coverage and each robot's true ``(x, y)`` and goal.
-It writes ``<out>.json`` (those samples) and ``<out>.png``: the world's free space, each robot's
-track in its own colour, dim early and bright late, its start as a square. It prints when
-coverage passed 25 .. 99 % and, per robot, the path length, the mean speed, the share of
-samples driving slower than a third of the top speed and the share without a goal: what the
-allocator did with the robots, which a T99 alone does not show.
+Every ``--every`` sim seconds it records the coverage, each robot's true ``(x, y)`` and goal, and
+the frontiers' goal points. It writes ``<out>.json`` (those samples) and ``<out>.png``: the
+world's free space, each robot's track in its own colour, dim early and bright late, its start
+as a square. It prints when coverage passed 25 .. 99 % and, per robot, the path length, the mean
+speed, the share of samples driving slower than a third of the top speed and the share without a
+goal: what the allocator did with the robots, which a T99 alone does not show.
 """
 
 from __future__ import annotations
@@ -67,7 +67,8 @@ def parse_setting(text: str) -> tuple[str, Any]:
 
 
 def record(mission: Any) -> dict[str, Any]:
-    """One sample: sim time, coverage and each robot's true position and goal (m)."""
+    """One sample: sim time, coverage, each robot's true position and goal, and the goal points
+    of the frontiers the last shared decision saw (m, shared frame)."""
     robots = {}
     for agent in mission.agents:
         pose = mission.backend.true_pose(agent.name)
@@ -81,6 +82,7 @@ def record(mission: Any) -> dict[str, Any]:
         "t": round(mission.backend.time_s, 3),
         "coverage": round(mission.coverage.latest, 5),
         "robots": robots,
+        "frontiers": np.round(mission.frontier_points, 3).tolist(),
     }
 
 

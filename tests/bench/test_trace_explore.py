@@ -78,6 +78,8 @@ def test_a_short_real_run_writes_tracks_that_move(tmp_path, capsys):
     times = [s["t"] for s in samples]
     assert times == sorted(times) and times[-1] == pytest.approx(20.0, abs=0.2)
     assert samples[-1]["coverage"] > samples[0]["coverage"]
+    frontiers = [point for s in samples for point in s["frontiers"]]
+    assert frontiers and all(len(point) == 2 for point in frontiers)  # a 12 m world is not done
     for name in ("bot0", "bot1"):
         xy = np.array([(s["robots"][name]["x"], s["robots"][name]["y"]) for s in samples])
         assert np.hypot(*np.diff(xy, axis=0).T).sum() > 1.0  # it explored
