@@ -86,14 +86,6 @@ def record(mission: Any) -> dict[str, Any]:
     }
 
 
-def milestones(samples: list[dict[str, Any]]) -> dict[float, float | None]:
-    """First sample time at or above each of :data:`MILESTONES` (None: never reached)."""
-    return {
-        level: next((s["t"] for s in samples if s["coverage"] >= level), None)
-        for level in MILESTONES
-    }
-
-
 def robot_stats(samples: list[dict[str, Any]], top_speed_mps: float) -> dict[str, dict]:
     """Per robot: path length (m), mean speed (m/s), share of slow samples, share idle.
 
@@ -134,24 +126,23 @@ def render(free: np.ndarray, spec: Any, samples: list[dict[str, Any]], scale: in
     """
     image = np.where(free, 232, 70).astype(np.uint8)[:, :, None].repeat(3, axis=2)
     if samples:
-        span = max(samples[-1]["t"], 1e-9)
+        times = np.array([s["t"] for s in samples])
+        brightness = 0.35 + 0.65 * times / max(times[-1], 1e-9)
         for index, name in enumerate(samples[0]["robots"]):
             xs = np.array([s["robots"][name]["x"] for s in samples])
             ys = np.array([s["robots"][name]["y"] for s in samples])
             rows, cols = spec.world_to_cell(xs, ys)
             inside = np.asarray(spec.contains(rows, cols))
-            brightness = 0.35 + 0.65 * np.array([s["t"] for s in samples]) / span
-            colour = np.clip(COLOURS[index % len(COLOURS)] * brightness[:, None], 0, 255)
+            base = COLOURS[index % len(COLOURS)]
+            colour = np.clip(base * brightness[inside, None], 0, 255).astype(np.uint8)
             for d_row in (-1, 0, 1):
                 for d_col in (-1, 0, 1):
                     r = np.clip(rows[inside] + d_row, 0, free.shape[0] - 1)
                     c = np.clip(cols[inside] + d_col, 0, free.shape[1] - 1)
-                    image[r, c] = colour[inside].astype(np.uint8)
+                    image[r, c] = colour
             if inside[0]:
                 r0, c0 = int(rows[0]), int(cols[0])
-                image[max(r0 - 3, 0) : r0 + 4, max(c0 - 3, 0) : c0 + 4] = COLOURS[
-                    index % len(COLOURS)
-                ].astype(np.uint8)
+                image[max(r0 - 3, 0) : r0 + 4, max(c0 - 3, 0) : c0 + 4] = base.astype(np.uint8)
     picture = image[::-1]  # row 0 is the lowest y: north up
     return picture.repeat(scale, axis=0).repeat(scale, axis=1)
 
@@ -177,8 +168,15 @@ def png_bytes(rgb: np.ndarray) -> bytes:
     )
 
 
-def trace(config: FleetConfig, every_s: float) -> tuple[Any, list[dict[str, Any]]]:
-    """Explore with the real pipeline, sampling every ``every_s``; the world and the samples."""
+def trace(
+    config: FleetConfig, every_s: float
+) -> tuple[Any, list[dict[str, Any]], dict[float, float | None]]:
+    """Explore with the real pipeline, sampling every ``every_s``.
+
+    Returns the world, the samples, and the first sim time coverage reached each of
+    :data:`MILESTONES` (None: never), from the mission's own coverage log, as its summary's
+    T90 and T99 are.
+    """
     plugins = PluginManager()
     plugins.load()
     setup = build_exploration(config, plugins)
@@ -195,7 +193,8 @@ def trace(config: FleetConfig, every_s: float) -> tuple[Any, list[dict[str, Any]
             samples.append(record(mission))  # the state the run ended in
     finally:
         setup.close()
-    return setup.world, samples
+    reached = {level: mission.coverage.time_to(level) for level in MILESTONES}
+    return setup.world, samples, reached
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -225,14 +224,20 @@ def main(argv: list[str] | None = None) -> None:
     )
     overrides = dict(args.set)
     config = run.config().with_overrides(overrides, source="trace_explore --set")
-    world, samples = trace(config, args.every)
+    world, samples, reached = trace(config, args.every)
     json_path = args.out.with_suffix(".json")
     png_path = args.out.with_suffix(".png")
     json_path.write_text(
-        json.dumps({"run": asdict(run), "overrides": overrides, "samples": samples})
+        json.dumps(
+            {
+                "run": asdict(run),
+                "overrides": overrides,
+                "milestones": {str(level): t for level, t in reached.items()},
+                "samples": samples,
+            }
+        )
     )
     png_path.write_bytes(png_bytes(render(world.free_mask(), world.spec, samples, args.scale)))
-    reached = milestones(samples)
     print(
         f"seed {args.seed}, {args.robots} x {args.allocator}: sim {samples[-1]['t']:.0f} s, "
         f"coverage {samples[-1]['coverage']:.3f}"

@@ -55,15 +55,13 @@ def sample(t: float, coverage: float, x: float, goal: list | None) -> dict:
     return {"t": t, "coverage": coverage, "robots": {"bot0": {"x": x, "y": 0.0, "goal": goal}}}
 
 
-def test_milestones_and_robot_stats():
+def test_robot_stats():
     samples = [
         sample(0.0, 0.1, 0.0, [5.0, 0.0]),
         sample(1.0, 0.3, 0.2, [5.0, 0.0]),
         sample(2.0, 0.6, 0.25, [5.0, 0.0]),
         sample(3.0, 0.995, 0.25, None),
     ]
-    reached = trace.milestones(samples)
-    assert reached[0.25] == 1.0 and reached[0.5] == 2.0 and reached[0.99] == 3.0
     stats = trace.robot_stats(samples, top_speed_mps=0.22)["bot0"]
     assert stats["path_m"] == pytest.approx(0.25)
     assert stats["mean_speed_mps"] == pytest.approx(0.25 / 3, abs=1e-3)
@@ -73,10 +71,16 @@ def test_milestones_and_robot_stats():
 
 def test_a_short_real_run_writes_tracks_that_move(tmp_path, capsys):
     out = tmp_path / "run"
-    trace.main(["--robots", "2", "--size", "12", "--max-sim-time", "20", "--out", str(out)])
-    samples = json.loads(out.with_suffix(".json").read_text())["samples"]
+    trace.main(["--robots", "2", "--size", "12", "--max-sim-time", "30", "--out", str(out)])
+    written = json.loads(out.with_suffix(".json").read_text())
+    samples = written["samples"]
     times = [s["t"] for s in samples]
-    assert times == sorted(times) and times[-1] == pytest.approx(20.0, abs=0.2)
+    assert times == sorted(times) and times[-1] == pytest.approx(30.0, abs=0.2)
+    # the milestones are the mission's; the samples (1 s apart) pass each within 2 s of it
+    t25 = written["milestones"]["0.25"]
+    assert t25 is not None and written["milestones"]["0.99"] is None
+    first = next(s["t"] for s in samples if s["coverage"] >= 0.25)
+    assert t25 - 1e-6 <= first <= t25 + 2.0
     assert samples[-1]["coverage"] > samples[0]["coverage"]
     frontiers = [point for s in samples for point in s["frontiers"]]
     assert frontiers and all(len(point) == 2 for point in frontiers)  # a 12 m world is not done
