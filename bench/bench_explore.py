@@ -11,13 +11,16 @@ fleet size with the ``hungarian`` allocator and once more at ``--compare-at`` ro
 the largest fleet) with ``nearest``. Measured, per run: T99 (sim seconds to 99 % coverage), the
 rest of :func:`fleetd.core.metrics.summary.summarize` (coverage, collisions, sim and wall time,
 real-time factor, path lengths, overlap_rate, coverage_std) and the lower bound
-``max(sweep, travel)`` of ``bench/lower_bound.py`` for that world and those starts.
+``max(sweep, travel)`` of ``bench/lower_bound.py`` for that world and those starts. A 1-robot
+run also records its route, and ``bench/route_split.py`` divides it, in hindsight, among each
+larger fleet of the benchmark: the reference ``split(N)``, s.
 
 Reported at the end, per seed and as the median over seeds (of the per-seed ratios):
 
 * speed-up ``T99(1) / T99(N)`` for each fleet size (targets: >= 1.7x at 2, >= 2.7x at 4);
 * ``T99(nearest) / T99(hungarian)`` at ``--compare-at`` robots (target >= 1.25);
-* ``T99 / bound`` for every configuration.
+* ``T99 / bound`` for every configuration, and ``T99 / split(N)`` for every fleet (``T99/RS``):
+  near 1, the fleet shares the work as well as dividing the single robot's route would.
 
 Without 1 in ``--robots`` there are no speed-ups: ``--robots 4`` compares the allocators alone
 (two runs per seed instead of four, and not the longest ones), for many seeds at little cost.
@@ -44,10 +47,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from lower_bound import exploration_lower_bound
+from route_split import route_split
 
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
@@ -59,6 +65,8 @@ TARGET_SPEEDUP = {2: 1.7, 4: 2.7}
 """Required median T99(1) / T99(N) per fleet size (the multi-robot issue's Done means)."""
 TARGET_ALLOCATOR_RATIO = 1.25
 """Required median T99(baseline allocator) / T99(allocator) at ``--compare-at`` robots."""
+TRACK_PERIOD_S = 1.0
+"""Sim seconds between the samples of a 1-robot run's route."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +80,8 @@ class RunSpec:
     size_m: float
     max_sim_time_s: float
     until_coverage: float
+    split_robots: tuple[int, ...] = ()
+    """Fleet sizes a 1-robot run divides its route among (:mod:`route_split`)."""
 
     @property
     def key(self) -> str:
@@ -134,11 +144,24 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         )
         setup_wall_s = time.perf_counter() - setup_started
         started = time.perf_counter()
-        setup.mission.run()
+        track: list[tuple[float, float, float]] = []
+        if spec.robots == 1:
+            track = _run_recording_route(setup.mission)
+        else:
+            setup.mission.run()
         summary = summarize(setup.mission, time.perf_counter() - started)
     finally:
         setup.close()
     t99 = summary.t99_s
+    split = None
+    if track and t99 is not None and spec.split_robots:
+        route = np.array([(x, y) for t, x, y in track if t <= t99])
+        found = route_split(route, t99, free, world.spec, list(spec.split_robots))
+        split = {
+            "length_m": round(found.length_m, 3),
+            "speed_mps": round(found.speed_mps, 4),
+            "makespan_s": {str(n): round(s, 2) for n, s in found.makespan_s.items()},
+        }
     return {
         "seed": spec.seed,
         "robots": spec.robots,
@@ -153,7 +176,24 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         "path_length_total_m": round(sum(summary.path_length_m), 3),
         "bound": {**asdict(bound), "bound_s": bound.bound_s},
         "t99_over_bound": None if t99 is None else round(t99 / bound.bound_s, 4),
+        "route_split": split,
     }
+
+
+def _run_recording_route(mission: Any) -> list[tuple[float, float, float]]:
+    """Run the 1-robot mission to its end; its true ``(t, x, y)`` every TRACK_PERIOD_S."""
+    (agent,) = mission.agents
+    track = []
+    next_s = mission.backend.time_s
+    while True:
+        now = mission.backend.time_s
+        if now >= next_s:
+            pose = mission.backend.true_pose(agent.name)
+            track.append((now, pose.x, pose.y))
+            next_s += TRACK_PERIOD_S
+        if mission.done:
+            return track
+        mission.step()
 
 
 # -- reporting ----------------------------------------------------------------------------------
@@ -215,10 +255,23 @@ def summarize_runs(
 
     A run that never reached 99 % coverage counts as infinitely slow (``T99 = inf``): its
     speed-up is 0 and a ratio over it is ``inf``, so a missed target can never raise a median.
+    ``T99 / split(N)`` divides by the route split of the seed's 1-robot run (None without one).
     """
     by_key: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         by_key.setdefault(row["key"], []).append(row)
+    splits: dict[int, dict[str, float]] = {
+        row["seed"]: row["route_split"]["makespan_s"]
+        for row in rows
+        if row["key"] == f"1x{allocator}" and row.get("route_split")
+    }
+
+    def split_of(seed: int, count: int) -> float | None:
+        return splits.get(seed, {}).get(str(count))
+
+    def over_split(run: dict[str, Any]) -> float | None:
+        return _ratio(_time_to(run, "t99"), split_of(run["seed"], run["robots"]))
+
     configurations = {}
     for key, runs in by_key.items():
         configurations[key] = {
@@ -237,6 +290,7 @@ def summarize_runs(
             "median_t99_over_bound": _median(
                 [_time_to(run, "t99") / run["bound"]["bound_s"] for run in runs]
             ),
+            "median_t99_over_split": _median([over_split(run) for run in runs]),
             "median_coverage": _median([run["coverage"] for run in runs]),
             "median_sim_time_s": _median([run["sim_time_s"] for run in runs]),
             "median_wall_time_s": _median([run["wall_time_s"] for run in runs]),
@@ -271,6 +325,13 @@ def summarize_runs(
                 entry[f"allocator_ratio{suffix}"] = _ratio(
                     other, times.get((seed, f"{compare_at}x{allocator}", level))
                 )
+        if compare_at > 1:
+            reference = split_of(seed, compare_at)
+            entry[f"split_{compare_at}"] = reference
+            # how far below the reference the allocator target asks the allocator to be
+            entry["target_over_split"] = _ratio(
+                _ratio(entry[f"t99_{compare_at}_{baseline}"], TARGET_ALLOCATOR_RATIO), reference
+            )
         per_seed.append(entry)
     medians: dict[str, Any] = {}
     for suffix in ("", "_t90"):
@@ -282,6 +343,8 @@ def summarize_runs(
             medians[f"allocator_ratio{suffix}"] = _median(
                 [e[f"allocator_ratio{suffix}"] for e in per_seed]
             )
+    if compare_at > 1:
+        medians["target_over_split"] = _median([e["target_over_split"] for e in per_seed])
     for count in multi:
         # the ratio of medians, for comparison with the median of ratios
         medians[f"speedup_{count}_of_medians"] = _ratio(
@@ -338,7 +401,8 @@ def print_summary(
     print("\n== configurations (medians over seeds; a run without T99 counts as T99 = inf) ==")
     print(
         f"{'config':>13} {'runs':>4} {'T99ok':>5} {'early':>5} {'tmo':>3} {'coll':>4} {'T99':>6} "
-        f"{'sweep':>6} {'travel':>6} {'bound':>6} {'T99/LB':>6} {'cov':>6} {'sim s':>6} "
+        f"{'sweep':>6} {'travel':>6} {'bound':>6} {'T99/LB':>6} {'T99/RS':>6} {'cov':>6} "
+        f"{'sim s':>6} "
         f"{'wall s':>6} {'RTF':>5} {'path m':>6} {'overlap':>7} {'cov_std':>7}"
     )
     for key, c in summary["configurations"].items():
@@ -348,6 +412,7 @@ def print_summary(
             f"{c['collisions']:>4} {_fmt(c['median_t99_s'], '6.0f'):>6} "
             f"{c['median_sweep_s']:>6.0f} {c['median_travel_s']:>6.0f} "
             f"{c['median_bound_s']:>6.0f} {_fmt(c['median_t99_over_bound'], '6.2f'):>6} "
+            f"{_fmt(c['median_t99_over_split'], '6.2f'):>6} "
             f"{c['median_coverage']:>6.3f} {c['median_sim_time_s']:>6.0f} "
             f"{c['median_wall_time_s']:>6.0f} {c['median_rtf']:>5.1f} "
             f"{c['median_path_length_total_m']:>6.0f} {c['median_overlap_rate']:>7.3f} "
@@ -356,7 +421,11 @@ def print_summary(
     multi = _speedup_sizes(robots)
     columns = [f"T99({count})" for count in robots] + [f"S{count}" for count in multi]
     if compare_at > 1:
-        columns += [f"T99({compare_at},{baseline[:4]})", f"{baseline[:4]}/{allocator[:4]}"]
+        columns += [
+            f"T99({compare_at},{baseline[:4]})",
+            f"{baseline[:4]}/{allocator[:4]}",
+            f"split({compare_at})",
+        ]
     print("\n== per seed (T99 in sim s, inf = never reached; S<N> = T99(1)/T99(N)) ==")
     print(f"{'seed':>6} " + " ".join(f"{column:>13}" for column in columns))
 
@@ -367,6 +436,7 @@ def print_summary(
             out += [
                 _fmt(entry.get(f"t99_{compare_at}_{baseline}"), ".0f"),
                 _fmt(entry.get("allocator_ratio"), ".2f"),
+                _fmt(entry.get(f"split_{compare_at}"), ".0f"),
             ]
         return out
 
@@ -381,6 +451,9 @@ def print_summary(
         )
     median_entry[f"t99_{compare_at}_{baseline}"] = (
         summary["configurations"].get(f"{compare_at}x{baseline}", {}).get("median_t99_s")
+    )
+    median_entry[f"split_{compare_at}"] = _median(
+        [entry.get(f"split_{compare_at}") for entry in summary["per_seed"]]
     )
     print(f"{'median':>6} " + " ".join(f"{cell:>13}" for cell in cells(median_entry)))
 
@@ -401,6 +474,22 @@ def print_summary(
             f"(ratio of medians {of_medians}), target >= {TARGET_ALLOCATOR_RATIO}: "
             f"{_verdict(value, TARGET_ALLOCATOR_RATIO)}"
         )
+        asked = medians.get("target_over_split")
+        if asked is not None:
+            configurations = summary["configurations"]
+            at = {
+                name: _fmt(
+                    configurations.get(f"{compare_at}x{name}", {}).get("median_t99_over_split"),
+                    ".2f",
+                )
+                for name in (allocator, baseline)
+            }
+            print(
+                f"  T99 / split({compare_at}), one robot's route divided in hindsight (medians): "
+                f"{allocator} {at[allocator]}, {baseline} {at[baseline]};\n  the target asks "
+                f"{allocator} for T99({baseline}) / {TARGET_ALLOCATOR_RATIO} = {asked:.2f} x "
+                f"split({compare_at})"
+            )
     on_t90 = [f"S{count} {_fmt(medians.get(f'speedup_{count}_t90'), '.2f')}x" for count in multi]
     if compare_at > 1:
         ratio_t90 = _fmt(medians.get("allocator_ratio_t90"), ".2f")
@@ -479,6 +568,8 @@ def main() -> None:
     compare_at = args.compare_at if args.compare_at is not None else max(robots)
     _setup_logging(args.log_level)
 
+    # a 1-robot run divides its route among every larger fleet the benchmark runs
+    fleets = tuple(sorted({*robots, compare_at} - {1}))
     specs = []
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         configurations = [(count, args.allocator) for count in robots]
@@ -493,6 +584,7 @@ def main() -> None:
                 args.size,
                 args.max_sim_time,
                 args.until_coverage,
+                split_robots=fleets if count == 1 else (),
             )
             for count, allocator in configurations
         ]

@@ -71,3 +71,35 @@ def test_speed_ups_are_per_seed_and_a_run_that_never_got_there_is_infinitely_slo
     assert math.isinf(per_seed[0]["allocator_ratio"])
     assert per_seed[1]["allocator_ratio"] == pytest.approx(1.2)
     assert [a["seed"] for a in summary["anomalies"]] == [0]
+
+
+def test_fleets_are_measured_against_their_seeds_route_split():
+    rows = []
+    for seed, (one, hung, near, split4) in enumerate(
+        [(1600.0, 400.0, 500.0, 420.0), (1500.0, 450.0, None, 400.0)]
+    ):
+        single = run(seed, 1, "hungarian", one)
+        single["route_split"] = {"length_m": 300.0, "speed_mps": 0.2, "makespan_s": {"4": split4}}
+        rows += [single, run(seed, 4, "hungarian", hung), run(seed, 4, "nearest", near)]
+    summary = bench.summarize_runs(rows, [1, 4], "hungarian", "nearest", 4)
+    configurations = summary["configurations"]
+    assert configurations["1xhungarian"]["median_t99_over_split"] is None
+    assert configurations["4xhungarian"]["median_t99_over_split"] == pytest.approx(
+        (400.0 / 420.0 + 450.0 / 400.0) / 2
+    )
+    per_seed = summary["per_seed"]
+    assert [entry["split_4"] for entry in per_seed] == [420.0, 400.0]
+    # the target asks hungarian for T99(nearest) / 1.25; a nearest that never got there asks
+    # nothing measurable
+    assert per_seed[0]["target_over_split"] == pytest.approx(500.0 / 1.25 / 420.0)
+    assert math.isinf(per_seed[1]["target_over_split"])
+    assert summary["medians"]["target_over_split"] == math.inf
+    bench.print_summary(summary, [1, 4], "hungarian", "nearest", 4)
+
+
+def test_without_a_one_robot_run_there_is_no_route_split():
+    rows = [run(0, 4, "hungarian", 400.0), run(0, 4, "nearest", 500.0)]
+    summary = bench.summarize_runs(rows, [4], "hungarian", "nearest", 4)
+    assert summary["configurations"]["4xhungarian"]["median_t99_over_split"] is None
+    assert summary["per_seed"][0]["split_4"] is None
+    assert summary["medians"]["target_over_split"] is None
