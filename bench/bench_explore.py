@@ -18,7 +18,8 @@ larger fleet of the benchmark: the reference ``split(N)``, s.
 Reported at the end, per seed and as the median over seeds (of the per-seed ratios):
 
 * speed-up ``T99(1) / T99(N)`` for each fleet size (targets: >= 1.7x at 2, >= 2.7x at 4);
-* ``T99(nearest) / T99(hungarian)`` at ``--compare-at`` robots (target >= 1.25);
+* ``T99(nearest) / T99(hungarian)`` at ``--compare-at`` robots (target >= 1.25), and the same
+  on T90 and by halves: on T50, and on ``T99 - T50``, the part where the frontiers branch;
 * ``T99 / bound`` for every configuration, and ``T99 / split(N)`` for every fleet (``T99/RS``):
   near 1, the fleet shares the work as well as dividing the single robot's route would.
 
@@ -173,6 +174,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         "starts": [[round(s.x, 3), round(s.y, 3), round(s.theta, 4)] for s in setup.starts],
         "setup_wall_s": round(setup_wall_s, 3),
         **asdict(summary),
+        "t50_s": setup.mission.coverage.time_to(0.5),
         "path_length_total_m": round(sum(summary.path_length_m), 3),
         "bound": {**asdict(bound), "bound_s": bound.bound_s},
         "t99_over_bound": None if t99 is None else round(t99 / bound.bound_s, 4),
@@ -243,6 +245,14 @@ def _ratio(numerator: float | None, denominator: float | None) -> float | None:
     return numerator / denominator
 
 
+def _span(start: float | None, end: float | None) -> float | None:
+    """``end - start`` of two times, s; ``inf`` when only the end was never reached, None when
+    the start was not (or a time is missing)."""
+    if start is None or end is None or math.isinf(start):
+        return None
+    return end - start
+
+
 def _speedup_sizes(robots: list[int]) -> list[int]:
     """The fleet sizes whose speed-up over one robot is measured: none without a 1-robot run."""
     return [count for count in robots if count > 1] if 1 in robots else []
@@ -302,7 +312,8 @@ def summarize_runs(
     times = {
         (row["seed"], row["key"], level): _time_to(row, level)
         for row in rows
-        for level in ("t90", "t99")
+        for level in ("t50", "t90", "t99")
+        if f"{level}_s" in row
     }
     seeds = sorted({row["seed"] for row in rows})
     single = f"1x{allocator}"
@@ -326,6 +337,14 @@ def summarize_runs(
                     other, times.get((seed, f"{compare_at}x{allocator}", level))
                 )
         if compare_at > 1:
+            pair = (allocator, baseline)
+            half = {name: times.get((seed, f"{compare_at}x{name}", "t50")) for name in pair}
+            whole = {name: times.get((seed, f"{compare_at}x{name}", "t99")) for name in pair}
+            # the first half of the map against the rest, where the allocators have a choice
+            entry["allocator_ratio_t50"] = _ratio(half[baseline], half[allocator])
+            entry["allocator_ratio_second_half"] = _ratio(
+                _span(half[baseline], whole[baseline]), _span(half[allocator], whole[allocator])
+            )
             reference = split_of(seed, compare_at)
             entry[f"split_{compare_at}"] = reference
             # how far below the reference the allocator target asks the allocator to be
@@ -344,7 +363,8 @@ def summarize_runs(
                 [e[f"allocator_ratio{suffix}"] for e in per_seed]
             )
     if compare_at > 1:
-        medians["target_over_split"] = _median([e["target_over_split"] for e in per_seed])
+        for name in ("target_over_split", "allocator_ratio_t50", "allocator_ratio_second_half"):
+            medians[name] = _median([e[name] for e in per_seed])
     for count in multi:
         # the ratio of medians, for comparison with the median of ratios
         medians[f"speedup_{count}_of_medians"] = _ratio(
@@ -495,6 +515,12 @@ def print_summary(
         ratio_t90 = _fmt(medians.get("allocator_ratio_t90"), ".2f")
         on_t90.append(f"{baseline}/{allocator} {ratio_t90}")
     print("the same on T90 (medians): " + ", ".join(on_t90))
+    if compare_at > 1 and medians.get("allocator_ratio_second_half") is not None:
+        print(
+            f"{baseline}/{allocator} by halves (medians): to 50 % coverage (T50) "
+            f"{_fmt(medians.get('allocator_ratio_t50'), '.2f')}, from 50 to 99 % (T99 - T50) "
+            f"{_fmt(medians.get('allocator_ratio_second_half'), '.2f')}"
+        )
     print("\n== anomalies ==")
     for anomaly in summary["anomalies"]:
         print(f"seed {anomaly['seed']} {anomaly['key']}: " + "; ".join(anomaly["problems"]))

@@ -20,6 +20,7 @@ def run(seed: int, robots: int, allocator: str, t99: float | None) -> dict:
         "key": f"{robots}x{allocator}",
         "phase": "complete",
         "coverage": 1.0 if t99 is not None else 0.95,
+        "t50_s": None if t99 is None else 0.5 * t99,
         "t90_s": None if t99 is None else 0.8 * t99,
         "t99_s": t99,
         "sim_time_s": 2000.0 if t99 is None else t99 + 10.0,
@@ -103,3 +104,30 @@ def test_without_a_one_robot_run_there_is_no_route_split():
     assert summary["configurations"]["4xhungarian"]["median_t99_over_split"] is None
     assert summary["per_seed"][0]["split_4"] is None
     assert summary["medians"]["target_over_split"] is None
+
+
+def test_the_allocators_are_compared_on_each_half_of_the_map():
+    rows = [run(0, 4, "hungarian", 400.0), run(0, 4, "nearest", 500.0)]
+    rows[0]["t50_s"], rows[1]["t50_s"] = 200.0, 210.0  # the first half alike,
+    rows += [run(1, 4, "hungarian", 450.0), run(1, 4, "nearest", None)]  # nearest never done
+    rows[2]["t50_s"], rows[3]["t50_s"] = 220.0, 230.0
+    rows += [run(2, 4, "hungarian", 450.0), run(2, 4, "nearest", 500.0)]
+    rows[5]["t50_s"] = None  # nor half done: its second half is no time at all
+    summary = bench.summarize_runs(rows, [4], "hungarian", "nearest", 4)
+    first, second, third = summary["per_seed"]
+    assert first["allocator_ratio_t50"] == pytest.approx(210.0 / 200.0)
+    assert first["allocator_ratio_second_half"] == pytest.approx(290.0 / 200.0)  # the rest not
+    assert math.isinf(second["allocator_ratio_second_half"])
+    assert math.isinf(third["allocator_ratio_t50"])
+    assert third["allocator_ratio_second_half"] is None
+    assert summary["medians"]["allocator_ratio_second_half"] == math.inf
+    bench.print_summary(summary, [4], "hungarian", "nearest", 4)
+
+
+def test_rows_without_t50_leave_the_halves_out():
+    rows = [run(0, 4, "hungarian", 400.0), run(0, 4, "nearest", 500.0)]
+    for row in rows:
+        del row["t50_s"]  # a results file written before the benchmark recorded T50
+    summary = bench.summarize_runs(rows, [4], "hungarian", "nearest", 4)
+    assert summary["per_seed"][0]["allocator_ratio_second_half"] is None
+    assert summary["medians"]["allocator_ratio"] == pytest.approx(1.25)
