@@ -19,7 +19,8 @@ Reported at the end, per seed and as the median over seeds (of the per-seed rati
 
 * speed-up ``T99(1) / T99(N)`` for each fleet size (targets: >= 1.7x at 2, >= 2.7x at 4);
 * ``T99(nearest) / T99(hungarian)`` at ``--compare-at`` robots (target >= 1.25), and the same
-  on T90 and by halves: on T50, and on ``T99 - T50``, the part where the frontiers branch;
+  on T90 and by halves, on T50 and on ``T99 - T50``: from close starts the first half is often
+  one passage out of the start room, where every assignment gives the same routes;
 * ``T99 / bound`` for every configuration, and ``T99 / split(N)`` for every fleet (``T99/RS``):
   near 1, the fleet shares the work as well as dividing the single robot's route would.
 
