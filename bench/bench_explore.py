@@ -45,9 +45,10 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -69,6 +70,8 @@ TARGET_ALLOCATOR_RATIO = 1.25
 """Required median T99(baseline allocator) / T99(allocator) at ``--compare-at`` robots."""
 TRACK_PERIOD_S = 1.0
 """Sim seconds between the samples of a 1-robot run's route."""
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,20 +186,33 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     }
 
 
+def run_sampled(mission: Any, every_s: float, sample: Callable[[Any], T]) -> list[T]:
+    """Run a mission to its end, taking ``sample(mission)`` at its start, every ``every_s`` sim
+    seconds, and in the state it ended in."""
+    samples = []
+    next_s = sampled_s = mission.backend.time_s
+    while True:
+        if mission.backend.time_s >= next_s:
+            samples.append(sample(mission))
+            sampled_s = mission.backend.time_s
+            next_s += every_s
+        if mission.done:
+            break
+        mission.step()
+    if mission.backend.time_s > sampled_s:
+        samples.append(sample(mission))
+    return samples
+
+
 def _run_recording_route(mission: Any) -> list[tuple[float, float, float]]:
     """Run the 1-robot mission to its end; its true ``(t, x, y)`` every TRACK_PERIOD_S."""
     (agent,) = mission.agents
-    track = []
-    next_s = mission.backend.time_s
-    while True:
-        now = mission.backend.time_s
-        if now >= next_s:
-            pose = mission.backend.true_pose(agent.name)
-            track.append((now, pose.x, pose.y))
-            next_s += TRACK_PERIOD_S
-        if mission.done:
-            return track
-        mission.step()
+
+    def position(mission: Any) -> tuple[float, float, float]:
+        pose = mission.backend.true_pose(agent.name)
+        return (mission.backend.time_s, pose.x, pose.y)
+
+    return run_sampled(mission, TRACK_PERIOD_S, position)
 
 
 # -- reporting ----------------------------------------------------------------------------------

@@ -154,7 +154,8 @@ def route_split(
     rows = np.clip(np.asarray(rows), 0, spec.shape[0] - 1)
     cols = np.clip(np.asarray(cols), 0, spec.shape[1] - 1)
     straight = np.hypot(*(track_xy - track_xy[0]).T)
-    approach_m = np.where(np.isfinite(geodesic[rows, cols]), geodesic[rows, cols], straight)
+    on_route = geodesic[rows, cols]
+    approach_m = np.where(np.isfinite(on_route), on_route, straight)
     approach_m[0] = 0.0
     length = float(arc_m[-1])
     speed = length / t99_s

@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_explore import RunSpec
+from bench_explore import RunSpec, run_sampled
 
 from fleetd.assembly import build_exploration
 from fleetd.config import FleetConfig
@@ -181,16 +181,8 @@ def trace(
     plugins.load()
     setup = build_exploration(config, plugins)
     mission = setup.mission
-    samples: list[dict[str, Any]] = []
-    next_s = 0.0
     try:
-        while not mission.done:
-            mission.step()
-            if mission.backend.time_s >= next_s:
-                samples.append(record(mission))
-                next_s += every_s
-        if not samples or mission.backend.time_s > samples[-1]["t"]:
-            samples.append(record(mission))  # the state the run ended in
+        samples = run_sampled(mission, every_s, record)
     finally:
         setup.close()
     reached = {level: mission.coverage.time_to(level) for level in MILESTONES}
