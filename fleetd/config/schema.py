@@ -175,10 +175,10 @@ class CostmapConfig:
     """[costmap]: Nav2-style obstacle and inflation layers."""
 
     inscribed_radius_m: float = setting(
-        0.14,
-        "radius inside which cost is INSCRIBED (253), m: the robot's 0.105 m plus half a 0.05 m"
-        " cell (an obstacle cell's centre lies up to half a cell behind the surface) and 0.01 m"
-        " padding",
+        0.145,
+        "radius inside which cost is INSCRIBED (253), m: the robot's 0.105 m plus half the"
+        " diagonal of a 0.05 m cell (an obstacle cell's corner lies that far from its centre)"
+        " and 0.005 m padding",
         min=0.0,
         max=5.0,
     )

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from fleetd.assembly import build_inflation
+from fleetd.config import FleetConfig
 from fleetd.core.costmap.inflation_layer import (
     InflationLayer,
     bounded_squared_distance,
@@ -151,3 +153,19 @@ def test_invalid_parameters_are_rejected() -> None:
         InflationLayer(cost_scaling_factor=-1.0)
     with pytest.raises(CostmapError, match="method"):
         InflationLayer(method="brushfire")
+
+
+def test_the_default_inflation_keeps_the_robot_off_every_side_and_corner_of_a_wall_cell() -> None:
+    # One lethal cell is a square of side RES; the LiDAR saw some point of it. A centre the
+    # planners may use (cost below inscribed) must keep the robot's footprint off all of it,
+    # its corners too: they lie half a diagonal (0.035 m) from the cell's centre, not half a side.
+    config = FleetConfig()
+    resolution = config.mapping.resolution
+    master = np.zeros((21, 21), dtype=np.uint8)
+    master[10, 10] = LETHAL_OBSTACLE
+    cost = build_inflation(config).inflate(master, resolution)
+    rows, cols = np.nonzero(cost < INSCRIBED_INFLATED_OBSTACLE)
+    gap_x = np.maximum(np.abs(cols - 10) * resolution - resolution / 2, 0.0)
+    gap_y = np.maximum(np.abs(rows - 10) * resolution - resolution / 2, 0.0)
+    clearance = np.hypot(gap_x, gap_y)
+    assert clearance.min() >= config.robots.radius_m + 0.005
