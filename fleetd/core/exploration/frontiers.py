@@ -53,7 +53,10 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
     """Cells that are known free and touch open unknown space (8-neighbourhood).
 
     Unknown pockets narrower than 5 cells (the unseen inside of walls) do not count; the space
-    beyond the grid's edge counts as unknown.
+    beyond the grid's edge counts as unknown. The opening that finds them also trims the ragged
+    edge of a wide unknown region, where scattered free cells leave a fringe of unknown cells
+    one or two cells deep; unknown cells within two cells of the opened region count as open,
+    so the free cells beside that fringe stay its frontier.
 
     Parameters
     ----------
@@ -71,6 +74,10 @@ def frontier_mask(occupancy: np.ndarray) -> np.ndarray:
         erode_square(unknown_cells, _OPENING_CELLS, outside=True), _OPENING_CELLS, outside=True
     )
     open_unknown &= unknown_cells  # an opening never adds cells (the border trick would)
+    # the fringe the opening trimmed: without it a corridor whose first unknown row is broken by
+    # a few seen cells has no frontier across it, and exploration ends before it (25 m office,
+    # seed 15, spread starts: complete at 97 % coverage, an 11 m corridor never entered)
+    open_unknown = unknown_cells & dilate_square(open_unknown, _OPENING_CELLS, outside=True)
     near_unknown = dilate_square(open_unknown, 3, outside=True)
     return known_free(occupancy) & near_unknown
 

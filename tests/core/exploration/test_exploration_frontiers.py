@@ -39,6 +39,20 @@ def test_unknown_slivers_inside_walls_are_not_frontiers():
     assert not frontier_mask(occupancy).any()
 
 
+def test_a_ragged_edge_of_wide_unknown_space_keeps_its_frontier():
+    # a room (rows 0..14) over the unknown end of a corridor (rows 15+, cols 5..34) whose first
+    # unknown row is broken by cells the LiDAR happened to see, one every fourth column
+    occupancy = np.full(SPEC.shape, -1, dtype=np.int8)
+    occupancy[:, [4, 35]] = 100
+    occupancy[0, 4:36] = 100
+    occupancy[1:15, 5:35] = 0
+    occupancy[15, 5:35:4] = 0
+    mask = frontier_mask(occupancy)
+    assert mask[14, 5:35].all()  # the room's last row faces the corridor's unknown
+    frontiers = detect_frontiers(occupancy, SPEC, occupancy == 0, min_cells=8)
+    assert len(frontiers) == 1 and frontiers[0].size_cells >= 30
+
+
 def test_one_cluster_with_a_passable_goal_on_the_frontier():
     occupancy = _room_with_open_side()
     passable = occupancy == 0
